@@ -98,7 +98,7 @@ def per_point_steps(spec: Any, work: Path) -> dict[str, float]:
     steps: dict[str, list[float]] = {k: [] for k in ("resolve", "scenario_of", "run", "metrics", "write")}
     clock = time.perf_counter
     with SweepDataset(work / "steps", "steps") as dataset:
-        dataset.write(dict(_base_row(resolver.resolve(values[0])), point_hash="warm-up"), {})  # pyarrow's first use
+        dataset.write([dict(_base_row(resolver.resolve(values[0])), point_hash="warm-up")], {})  # pyarrow's first use
         for v in values:
             t0 = clock()
             task = resolver.resolve(v)
@@ -111,7 +111,7 @@ def per_point_steps(spec: Any, work: Path) -> dict[str, float]:
             t4 = clock()
             row = dict(_base_row(task), **metrics, status="feasible", feasible=True, wall_time=t3 - t1,
                        finished_at=time.time(), run_id="steps", scenario=json.dumps(task.scenario_mapping))
-            dataset.write(row, {k: value_type(x) for k, x in task.axis_values.items()})  # as the driver does
+            dataset.write([row], {k: value_type(x) for k, x in task.axis_values.items()})  # a one-point chunk
             t5 = clock()
             for key, dt in zip(steps, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
                 steps[key].append(dt)
@@ -126,12 +126,16 @@ def background_cpu(seconds: float = 3.0) -> float:
     return (time.process_time() - cpu0) / (time.perf_counter() - t0)
 
 
+#: ``--chunk``: points per Dask task (None: the sweep's default sizing).
+CHUNK: int | None = None
+
+
 def dask_run(spec: Any, out: Path, cluster: Any, workers: int, idle_cpu: float) -> dict[str, float]:
     """One sweep on ``cluster``: rate, the workers' mean point time and utilisation, client CPU per point."""
     from hexapod_pin.sweep import read_points, run_sweep
 
     cpu0 = time.process_time()
-    report = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False, plots=False)
+    report = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False, plots=False, chunk=CHUNK)
     cpu = time.process_time() - cpu0 - idle_cpu * report.elapsed
     n = report.computed
     assert n == len(spec_points(spec)) and report.statuses.get("error", 0) == 0, report.statuses
@@ -148,15 +152,19 @@ def spec_points(spec: Any) -> list[dict[str, Any]]:
     return design_points(spec)
 
 
-def start_cluster(workers: int, spec: Any, work: Path) -> tuple[Any, Any]:
-    """A LocalCluster of single-threaded workers, each warmed up with one point (imports, caches)."""
+def start_cluster(workers: int, spec: Any, work: Path, dask_defaults: bool = False) -> tuple[Any, Any]:
+    """A LocalCluster of single-threaded workers as the sweep starts it (its Dask settings, unless
+    ``dask_defaults``), each worker warmed up with one point (imports, caches)."""
+    import dask
     from distributed import Client, LocalCluster
 
     from hexapod_pin.sweep.evaluate import evaluate_point
+    from hexapod_pin.sweep.executors import LOCAL_CLUSTER_CONFIG
     from hexapod_pin.sweep.points import Resolver
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=False)
+    with dask.config.set({} if dask_defaults else LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=False)
     client = Client(cluster)
     task = Resolver(spec, work / "robots").resolve(spec_points(spec)[0])
     client.run(evaluate_point, task)
@@ -273,6 +281,9 @@ def main() -> int:
     p.add_argument("--points", type=int, default=16, help="walking points per measurement")
     p.add_argument("--noop", type=int, default=2000, help="no-op tasks through the scheduler")
     p.add_argument("--tiny", type=int, default=120, help="tiny sweep points")
+    p.add_argument("--chunk", type=int, default=None, help="points per Dask task (default: the sweep's sizing)")
+    p.add_argument("--dask-defaults", action="store_true",
+                   help="LocalClusters with Dask's default settings instead of the sweep's")
     p.set_defaults(save=str(ROOT / "benchmarks" / "results" / "bench_sweep.json"))
     args = p.parse_args()
     if args.quick:
@@ -288,7 +299,9 @@ def main() -> int:
     spec = walk_spec(work, args.points)
     steps = per_point_steps(spec, work)
     inproc = run_sweep(spec, work / "inproc", workers=0, progress=False, plots=False).elapsed / args.points
-    clusters = {w: start_cluster(w, spec, work) for w in (1, 2)}  # (cluster, client)
+    global CHUNK
+    CHUNK = args.chunk
+    clusters = {w: start_cluster(w, spec, work, args.dask_defaults) for w in (1, 2)}  # (cluster, client)
     try:
         dask = speedup_section(spec, {w: c[0] for w, c in clusters.items()}, work, repeat)
         tiny = tiny_section(work, *clusters[2], args.noop, args.tiny)

@@ -414,6 +414,85 @@ def _exit_at_point(angle_deg: float) -> None:
     pipeline.run = dying
 
 
+def test_chunk_size_aims_at_half_a_second_and_keeps_the_tail_balanced(tmp_path: Path) -> None:
+    from hexapod_pin.sweep.runner import CHUNK_SECONDS, chunk_size
+
+    assert CHUNK_SECONDS == 0.5
+    assert chunk_size(64, None, 1000, 2) == 1  # no point finished yet: one point a task
+    assert chunk_size(64, 0.1, 1000, 2) == 5  # 0.5 s / 0.1 s
+    assert chunk_size(64, 0.001, 1000, 2) == 64  # capped
+    assert chunk_size(64, 0.1, 12, 2) == 3  # 12 left on 2 workers: at least 2 chunks each
+    assert chunk_size(64, 0.1, 3, 2) == chunk_size(64, 2.0, 1000, 2) == chunk_size(1, 0.01, 1000, 2) == 1
+    with pytest.raises(ParameterError, match="chunk"):
+        run_sweep(spec_from_mapping({"sweep": {"name": "c", "base": "slope"},
+                                     "axis": [{"field": "payload", "values": [1.0]}]}, Path(".")),
+                  tmp_path / "unused", workers=0, chunk=0)
+    assert not (tmp_path / "unused").exists()
+
+
+def _fail_at_points(exit_deg: float, raise_deg: float, claim: str) -> None:
+    """On a worker: the first run of the point at ``exit_deg`` (on any worker: it creates ``claim``)
+    ends the worker process; a run of the point at ``raise_deg`` raises."""
+    import hexapod_pin.pipeline as pipeline
+
+    real = getattr(pipeline, "_real_run", pipeline.run)
+    pipeline._real_run = real
+
+    def failing(scenario, **kwargs):  # noqa: ANN001, ANN202
+        if abs(scenario.terrain.angle_deg - exit_deg) < 1e-9:
+            try:
+                os.close(os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            except FileExistsError:
+                return real(scenario, **kwargs)
+            os._exit(70)
+        if abs(scenario.terrain.angle_deg - raise_deg) < 1e-9:
+            raise RuntimeError("solver exploded\nsecond line")
+        return real(scenario, **kwargs)
+
+    pipeline.run = failing
+
+
+def test_chunked_tasks_record_a_crashing_point_and_the_rest_of_its_chunk(
+        tmp_path: Path, standing: Path, cluster: DaskExecutor) -> None:
+    # 8 points in chunks of 4: [0..3] and [4..7] deg. The 5 deg point raises inside its chunk: its
+    # row has the one-line error, its chunk's other points are computed. The first run of the 3 deg
+    # point kills its worker; with allowed_failures = 0 the scheduler gives that chunk up at once
+    # (KilledWorker), and the sweep splits it and reruns its points one per task: all are computed
+    # (without the split, the chunk's 4 points would be KilledWorker error rows).
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    client, scheduler = cluster.client, cluster.cluster.scheduler
+    spec = load_spec(_spec_file(tmp_path, standing, 8))  # 0, 1, ..., 7 deg
+    client.wait_for_workers(2, timeout=120)
+    client.run(_fail_at_points, -1.0, 5.0, str(tmp_path / "unused"))  # first only the raising point
+    allowed = scheduler.allowed_failures
+    try:
+        report = run_sweep(spec, tmp_path / "raise", scheduler=cluster.cluster.scheduler_address, progress=False,
+                           plots=False, chunk=4)
+        assert report.tasks == 2 and report.computed == 8
+        rows = read_points(tmp_path / "raise").set_index("terrain.angle_deg")
+        assert rows.loc[5.0, "status"] == "error" and rows.loc[5.0, "error"] == "RuntimeError: solver exploded"
+        assert report.statuses == {"feasible": 7, "error": 1} and (rows.drop(index=5.0)["status"] == "feasible").all()
+        assert len(read_points_table(tmp_path / "raise")) == 8  # every point once
+
+        client.run(_fail_at_points, 3.0, 5.0, str(tmp_path / "claimed"))
+        scheduler.allowed_failures = 0
+        report = run_sweep(spec, tmp_path / "exit", scheduler=cluster.cluster.scheduler_address,
+                           progress=False, plots=False, chunk=4)
+    finally:
+        scheduler.allowed_failures = allowed
+        client.run(_restore_run)
+    assert (tmp_path / "claimed").is_file()  # the 3 deg point did kill a worker
+    # the dying chunk (and the other one if it was queued on the same worker) rerun one point a task
+    assert report.tasks in (2 + 4, 2 + 4 + 4) and report.computed == 8
+    assert report.statuses == {"feasible": 7, "error": 1}
+    rows = read_points(tmp_path / "exit").set_index("terrain.angle_deg")
+    assert rows.loc[5.0, "error"] == "RuntimeError: solver exploded" and rows.loc[3.0, "status"] == "feasible"
+    table = read_points_table(tmp_path / "exit").to_pandas()
+    assert len(table) == 8 and table["point_hash"].is_unique
+
+
 def test_a_point_that_kills_its_worker_becomes_an_error_row_and_is_retried(
         tmp_path: Path, standing: Path, cluster: DaskExecutor) -> None:
     import cloudpickle

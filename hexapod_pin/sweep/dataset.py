@@ -3,18 +3,20 @@
 Layout of a dataset directory::
 
     sweep.json                       manifest: the sweeps written here (spec text, axes, columns)
-    points/sweep=<id>/pt-<hash>.parquet   one file per finished point, written atomically
+    points/sweep=<id>/pt-<hash>-<n>-<tag>.parquet   one file per finished chunk of n points
+                                                     (from its first point's hash), written atomically
     points/sweep=<id>/part-<n>.parquet    compacted fragments (after a sweep completes)
     boundaries/<id>.parquet          boundary-search results (one row per line)
     robots/<sha256>.toml             the robot parameter files the points used (content-addressed)
     results/<hash>/results.npz       optional full Results of each point
     plots/*.png                      figures
 
-A point's file appears only once it is complete (temporary file + rename), so killing the
+A chunk's file appears only once it is complete (temporary file + rename), so killing the
 client or a worker loses at most the points in flight. Rows are keyed by ``point_hash``: a point
 present twice (a crash between a compaction's write and its deletes, or a point retried after an
-``error``) is read once (a non-error row first, then the newest). ``pandas.read_parquet(points/)``
-reads it too; :func:`read_points` unifies the schemas of all fragments and de-duplicates.
+``error``: its new row goes to a new file) is read once (a non-error row first, then the newest).
+``pandas.read_parquet(points/)`` reads it too; :func:`read_points` unifies the schemas of all
+fragments and de-duplicates.
 
 Two sweeps into one directory: a second sweep is merged when its axis columns have the types
 they already have there (points shared by hash are computed once); otherwise it is refused, as is
@@ -62,14 +64,15 @@ def _cell(value: Any) -> Any:
     return json.dumps(value, sort_keys=True) if isinstance(value, (list, dict, tuple)) else value
 
 
-def row_table(row: dict[str, Any], axis_types: dict[str, pa.DataType]) -> pa.Table:
-    """One row as an Arrow table with the dataset's column types (metrics float64, nullable)."""
+def rows_table(rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -> pa.Table:
+    """Rows as an Arrow table with the dataset's column types (metrics float64, nullable; the
+    columns of all rows, in the order they first appear; a row without a column has null there)."""
     fields = []
-    for name in row:
+    for name in dict.fromkeys(k for row in rows for k in row):
         tp = _CORE_TYPES.get(name) or axis_types.get(name)
         fields.append(pa.field(name, tp if tp is not None else pa.float64()))
     schema = pa.schema(fields)
-    return pa.Table.from_pylist([{k: _cell(v) for k, v in row.items()}], schema=schema)
+    return pa.Table.from_pylist([{k: _cell(v) for k, v in row.items()} for row in rows], schema=schema)
 
 
 def _fragments(root: Path) -> list[Path]:
@@ -192,11 +195,12 @@ class SweepDataset:
             return {}
         return {str(r["point_hash"]): r for r in df.to_dict("records")}
 
-    def write(self, row: dict[str, Any], axis_types: dict[str, pa.DataType]) -> Path:
-        """Write one finished point atomically (``pt-<hash>.parquet``; a retried point replaces its file)."""
-        path = ensure_writable_dir(self.partition) / f"pt-{row['point_hash']}.parquet"
+    def write(self, rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -> Path:
+        """Write the rows of one finished chunk atomically, as one new file (module docstring)."""
+        name = f"pt-{rows[0]['point_hash'][:16]}-{len(rows)}-{uuid.uuid4().hex[:8]}.parquet"
+        path = ensure_writable_dir(self.partition) / name
         with atomic_path(path) as tmp:
-            pq.write_table(row_table(row, axis_types), tmp)
+            pq.write_table(rows_table(rows, axis_types), tmp)
         return path
 
     def compact(self) -> Path | None:

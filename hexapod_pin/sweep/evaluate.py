@@ -72,3 +72,8 @@ def evaluate_point(task: PointTask) -> PointOutcome:
     row["cpu_time"] = time.thread_time() - cpu0  # this thread's CPU: below wall_time when the core is shared
     row["finished_at"] = time.time()
     return PointOutcome(row, results)
+
+
+def evaluate_chunk(tasks: list[PointTask]) -> list[PointOutcome]:
+    """Run several points one after the other (one Dask task); each is caught as in :func:`evaluate_point`."""
+    return [evaluate_point(task) for task in tasks]

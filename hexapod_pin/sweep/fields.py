@@ -67,16 +67,18 @@ def get_path(mapping: dict[str, Any], path: tuple[str, ...], name: str) -> Any:
 
 
 def set_path(mapping: dict[str, Any], path: tuple[str, ...], value: Any, name: str) -> dict[str, Any]:
-    """A copy of ``mapping`` with ``value`` at ``path`` (missing tables are created)."""
-    out = copy.deepcopy(mapping)
+    """A copy of ``mapping`` with ``value`` at ``path`` (missing tables are created). The tables
+    along ``path`` are copied, the others shared with ``mapping`` (neither is modified)."""
+    out = dict(mapping)
     node = out
     for k, key in enumerate(path[:-1]):
         child = node.get(key)
         if child is None:
-            child = node[key] = {}
+            child = {}
         if not isinstance(child, dict):
             where = ".".join(path[:k + 1])
             raise ParameterError(name, value, f"a path into a table ({where} is a value, not a table)")
+        child = node[key] = dict(child)
         node = child
     node[path[-1]] = copy.deepcopy(value)
     return out

@@ -79,10 +79,11 @@ def materialise_robot(text: str, directory: Path | None = None) -> Path:
 
 
 def scenario_of(task: PointTask, robot_dir: Path | None = None) -> Scenario:
-    """Rebuild a task's :class:`Scenario` (the worker side of :meth:`Resolver.resolve`)."""
+    """Rebuild a task's :class:`Scenario` (the worker side of :meth:`Resolver.resolve`; not checked
+    again: the client built and checked it from the same mapping and robot file text)."""
     mapping = dict(task.scenario_mapping)
     mapping["robot_file"] = str(materialise_robot(task.robot_text, robot_dir))
-    return scenario_from_mapping(mapping)
+    return scenario_from_mapping(mapping, check=False)
 
 
 def point_hash(resolved: dict[str, Any], impacts: bool, patch_moments: bool) -> str:
@@ -103,6 +104,7 @@ class Resolver:
             mapping = unset_path(mapping, ref.path) if ref.target == "scenario" else mapping
         self._base = mapping
         self._set = [(r, self._absolute(r, v)) for r, v in spec.overrides]
+        self._robots: dict[str, tuple[RobotParams, str, str]] = {}  # params JSON -> params, file text, its path
 
     def _absolute(self, ref: FieldRef, value: Any) -> Any:
         if ref.target == "scenario" and ref.path == ("robot_file",) and isinstance(value, str):
@@ -123,9 +125,8 @@ class Resolver:
         for ref, value in assignments:
             if ref.target == "params":
                 params_map = apply_param(params_map, ref, value, base_params)
-        params = from_mapping(RobotParams, params_map, "params")
-        text = tomli_w.dumps({"robot": params_map})
-        mapping = dict(mapping, robot_file=str(materialise_robot(text, self.robot_dir)))
+        params, text, robot_path = self._robot(params_map)
+        mapping = dict(mapping, robot_file=robot_path)
         scenario = scenario_from_mapping(mapping)
         resolved = scenario.to_mapping()
         resolved["robot_file"] = ROBOT_REF + _digest(text)
@@ -134,6 +135,16 @@ class Resolver:
                            for name, v in values.items()}
         return PointTask(point_hash(resolved, run.impacts, run.patch_moments), resolved, text, resolved_values,
                          run.impacts, run.patch_moments, run.save_results, line)
+
+    def _robot(self, params_map: dict[str, Any]) -> tuple[RobotParams, str, str]:
+        """The validated parameters, the file text and its path, once per distinct ``[robot]`` table."""
+        key = json.dumps(params_map, sort_keys=True, default=str)
+        known = self._robots.get(key)
+        if known is None:
+            params = from_mapping(RobotParams, params_map, "params")
+            text = tomli_w.dumps({"robot": params_map})
+            known = self._robots[key] = (params, text, str(materialise_robot(text, self.robot_dir)))
+        return known
 
     def _ref(self, name: str) -> FieldRef:
         for ref in self.spec.axes:

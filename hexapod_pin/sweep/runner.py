@@ -4,9 +4,10 @@ Order of work: (1) every point's scenario is built and validated on the client (
 search: both ends of every line) -- a bad axis value stops the sweep before any point runs, with
 the scenario file's message naming the field; (2) the dataset directory is opened (locked) and
 this sweep registered; (3) points whose hash is already there are reused (an ``error`` row is
-retried unless ``retry_errors=False``); (4) the others run on the executor, at most a small
-window ahead of the workers, and each finished point is written at once (atomically). The
-boundary table, the compaction and the figures come last.
+retried unless ``retry_errors=False``); (4) the others run on the executor in chunks of
+several points per task (:func:`chunk_size`), at most ``2 x threads + 2`` chunks ahead of the
+workers, and each finished chunk is written at once (atomically, one file). The boundary table,
+the compaction and the figures come last.
 """
 
 from __future__ import annotations
@@ -34,6 +35,19 @@ from hexapod_pin.sweep.progress import Progress
 from hexapod_pin.sweep.spec import SweepSpec
 
 _LOG = logging.getLogger(__name__)
+#: Worker seconds of points a chunk aims at: the per-task cost of the scheduler and the client
+#: (~10-20 ms a task, docs/sweeps.md "Benchmark") is a few percent of it, and a killed client
+#: loses at most ~``2 x threads + 2`` such chunks.
+CHUNK_SECONDS = 0.5
+
+
+def chunk_size(limit: int, point_seconds: float | None, pending: int, capacity: int) -> int:
+    """Points in the next task: ~``CHUNK_SECONDS`` of work (one point until a point's time is known),
+    at most ``limit`` and at most ``pending / (2 x capacity)`` (the sweep's tail stays balanced)."""
+    if point_seconds is None or limit <= 1:
+        return 1
+    size = min(limit, int(CHUNK_SECONDS / max(point_seconds, 1e-6)), pending // (2 * capacity))
+    return max(1, size)
 
 
 @dataclass
@@ -45,6 +59,7 @@ class SweepReport:
     points: int = 0
     computed: int = 0
     reused: int = 0
+    tasks: int = 0  # executor tasks submitted (chunks, and the single points of split chunks)
     statuses: dict[str, int] = field(default_factory=dict)
     computed_hashes: list[str] = field(default_factory=list)
     hashes: set[str] = field(default_factory=set)  # every point of this sweep (computed or reused)
@@ -84,9 +99,12 @@ class _Driver:
     """The event loop: feeds the executor, writes finished points, advances the boundary lines."""
 
     def __init__(self, spec: SweepSpec, dataset: SweepDataset, resolver: Resolver, executor: Executor,
-                 axis_types: dict[str, pa.DataType], report: SweepReport, retry_errors: bool) -> None:
+                 axis_types: dict[str, pa.DataType], report: SweepReport, retry_errors: bool,
+                 chunk: int | None = None) -> None:
         self.spec, self.dataset, self.resolver, self.executor = spec, dataset, resolver, executor
         self.axis_types, self.report, self.retry_errors = axis_types, report, retry_errors
+        self.chunk = chunk  # points per task; None: chunk_size()
+        self._point_time = [0.0, 0]  # sum of the computed points' worker wall times [s], count
         self.existing = dataset.existing()
         self.pending: deque[PointTask] = deque()
         self.waiting: dict[str, list[Bisection | None]] = {}  # in flight: hash -> consumers
@@ -138,39 +156,59 @@ class _Driver:
                 continue
             self.offer(task, line)
 
-    def finished(self, task: PointTask, outcome: PointOutcome) -> None:
-        row = dict(outcome.row, run_id=self.run_id,
-                   scenario=json.dumps(task.scenario_mapping, sort_keys=True, default=str))
-        self.dataset.write(row, self.axis_types)
-        if outcome.results is not None:
-            outcome.results.save(self.dataset.results_dir(task.point_hash))
-        self.report.computed += 1
-        self.report.computed_hashes.append(task.point_hash)
-        self._count(str(row["status"]))
-        if self.progress is not None:
-            self.progress.point(str(row["status"]))
-        for line in self.waiting.pop(task.point_hash):
-            self._deliver(line, task, row)
+    def finished(self, pairs: list[tuple[PointTask, PointOutcome]]) -> None:
+        """Write a finished chunk's rows (one file) and Results, then count and deliver each point."""
+        if not pairs:
+            return
+        rows = [dict(outcome.row, run_id=self.run_id,
+                     scenario=json.dumps(task.scenario_mapping, sort_keys=True, default=str))
+                for task, outcome in pairs]
+        self.dataset.write(rows, self.axis_types)
+        for (task, outcome), row in zip(pairs, rows, strict=True):
+            if outcome.results is not None:
+                outcome.results.save(self.dataset.results_dir(task.point_hash))
+            if row.get("wall_time") is not None:
+                self._point_time[0] += float(row["wall_time"])
+                self._point_time[1] += 1
+            self.report.computed += 1
+            self.report.computed_hashes.append(task.point_hash)
+            self._count(str(row["status"]))
+            if self.progress is not None:
+                self.progress.point(str(row["status"]))
+            for line in self.waiting.pop(task.point_hash):
+                self._deliver(line, task, row)
+
+    def next_chunk(self) -> list[PointTask]:
+        if self.chunk is not None:
+            size = max(1, min(self.chunk, self.executor.max_chunk))
+        else:
+            total, count = self._point_time
+            size = chunk_size(self.executor.max_chunk, total / count if count else None, len(self.pending),
+                              self.executor.capacity())
+        return [self.pending.popleft() for _ in range(min(size, len(self.pending)))]
 
     def loop(self, lines: list[Bisection]) -> None:
         while self.pending or self.waiting:
             window = 2 * self.executor.capacity() + 2
-            while self.pending and len(self.waiting) - len(self.pending) < window:
-                self.executor.submit(self.pending.popleft())
-            task, outcome = self.executor.next_done()
-            self.finished(task, outcome)
+            while self.pending and self.executor.in_flight() < window:
+                self.executor.submit(self.next_chunk())
+            self.finished(self.executor.next_done())
             if lines and self.progress is not None:
                 self.progress.set_total(self.report.computed + len(self.waiting)
                                         + sum(line.remaining_runs for line in lines))
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, plots: bool = True, retry_errors: bool = True) -> SweepReport:
+              progress: bool = True, plots: bool = True, retry_errors: bool = True,
+              chunk: int | None = None) -> SweepReport:
     """Run (or resume) ``spec`` into the dataset directory ``out``; see the module docstring.
 
     ``workers``: 0 = in this process, None = one Dask worker per CPU core (LocalCluster), or the
-    number of LocalCluster workers; ``scheduler``: the address of an existing Dask scheduler.
+    number of LocalCluster workers; ``scheduler``: the address of an existing Dask scheduler;
+    ``chunk``: points per Dask task (default: sized by :func:`chunk_size`; in process always 1).
     """
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
+        raise ParameterError("chunk", chunk, "a number of points per task >= 1")
     t0 = time.perf_counter()
     out = Path(out)
     with SweepDataset(out, spec.sweep_id) as dataset:
@@ -186,7 +224,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None, s
                           "spec": _spec_text(spec)}, axis_types)
         report = SweepReport(spec.sweep_id, out)
         executor = make_executor(workers, scheduler)
-        driver = _Driver(spec, dataset, resolver, executor, axis_types, report, retry_errors)
+        driver = _Driver(spec, dataset, resolver, executor, axis_types, report, retry_errors, chunk)
         try:
             for task in tasks:
                 driver.offer(task, None)
@@ -196,6 +234,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None, s
             driver.progress = Progress(total, spec.name, progress)
             driver.loop(lines)
         finally:
+            report.tasks = executor.submitted
             if driver.progress is not None:
                 driver.progress.close()
             executor.close()
