@@ -298,6 +298,7 @@ def main() -> int:
 
     spec = walk_spec(work, args.points)
     steps = per_point_steps(spec, work)
+    run_sweep(walk_spec(work / "warm", 2), work / "warm", workers=0, progress=False, plots=False)  # imports
     inproc = run_sweep(spec, work / "inproc", workers=0, progress=False, plots=False).elapsed / args.points
     global CHUNK
     CHUNK = args.chunk

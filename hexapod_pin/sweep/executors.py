@@ -34,11 +34,13 @@ CHUNK_MAX = 64
 #: process and ~48 ms/s in each worker (2 workers; benchmarks/bench_sweep.py). The event-loop
 #: tick monitor (default every 20 ms, in every server), the workers' statistical profiler
 #: (a stack sample every 10 ms) and the system monitor (500 ms) are what the sweep does not use;
-#: with these values: ~14 ms/s here and ~5 ms/s per worker.
+#: with these values: ~14 ms/s here and ~5 ms/s per worker. The nannies (in this process) check
+#: their worker's memory every second instead of every 100 ms (a psutil query each time).
 LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.profile.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
 }
 
 
