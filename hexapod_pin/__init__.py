@@ -11,6 +11,7 @@ See README.md for the user guide and docs/architecture.md for the modules.
 
 import logging
 
+from hexapod_pin._version import __version__
 from hexapod_pin.errors import (
     HexapodError,
     InfeasibleError,
@@ -25,8 +26,6 @@ from hexapod_pin.pipeline import RunOptions, RunOutput, run
 from hexapod_pin.results import Results
 from hexapod_pin.robot_factory import robot_for
 from hexapod_pin.scenario import Scenario, builtin_scenarios, load_scenario
-
-__version__ = "0.1.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

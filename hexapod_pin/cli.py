@@ -381,6 +381,7 @@ def _run(args: argparse.Namespace, progress: Progress) -> int:
 
     t0 = time.perf_counter()
     scenario, out, robot = _prepare(args, progress)
+    t_prepare = time.perf_counter() - t0
     with FolderLock(out):
         check_owned(out, [*OUTPUT_FILES, *_figure_names()])
         if read_manifest(out):
@@ -392,9 +393,11 @@ def _run(args: argparse.Namespace, progress: Progress) -> int:
         info = {"scenario": scenario.name, "source": str(args.scenario or DEFAULT_SCENARIO)}
         with staged(out, (*OUTPUT_FILES, f"{PLOTS_DIR}/"), info=info) as folder:
             times = write_outputs(output, folder, plots=args.plots, html=args.html, progress=progress)
+            t_written = time.perf_counter()
+        times["commit"] = time.perf_counter() - t_written
     total = time.perf_counter() - t0
-    _LOG.info("timings: run %.2f s, %s, total %.2f s", t_run, ", ".join(f"{k} {v:.2f} s" for k, v in times.items()),
-              total)
+    _LOG.info("timings: prepare %.3f s, run %.3f s, %s, total %.3f s", t_prepare, t_run - t_prepare,
+              ", ".join(f"{k} {v:.3f} s" for k, v in times.items()), total)
     if not args.quiet:
         print(format_text(summarize(output.results)))
         print(f"\nwrote {out} in {total:.2f} s (run {t_run:.2f} s)")

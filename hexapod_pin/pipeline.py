@@ -16,7 +16,6 @@ starting at the touchdown sample, so the results' time axis is the plan's plus t
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 import logging
 from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
@@ -94,14 +93,15 @@ def patch_moment_maps(robot: LeggedRobot, plan: MotionPlan, params: RobotParams)
 
 @functools.cache
 def _installed_versions() -> tuple[tuple[str, str], ...]:
-    """The installed versions (read once per process: importlib.metadata costs ~25 ms a call)."""
-    out = {}
-    for dist in ("hexapod_pin", "pin", "proxsuite", "numpy"):
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return tuple(out.items())
+    """The versions of the distributions a run uses (hexapod_pin, pin, proxsuite, numpy), from the
+    imported modules' ``__version__`` (importlib.metadata: ~70 ms to import, ~25 ms a call)."""
+    import pinocchio
+    import proxsuite
+
+    from hexapod_pin import _version
+
+    modules = {"hexapod_pin": _version, "pin": pinocchio, "proxsuite": proxsuite, "numpy": np}
+    return tuple((dist, str(getattr(module, "__version__", "unknown"))) for dist, module in modules.items())
 
 
 def _versions() -> dict[str, str]:

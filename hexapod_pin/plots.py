@@ -33,23 +33,24 @@ import os
 import time as _time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-from matplotlib.artist import Artist
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
 
 from hexapod_pin.errors import ParameterError, SolverError
 from hexapod_pin.io import atomic_path, ensure_writable_dir
 from hexapod_pin.results import Results, require_results
 
-if TYPE_CHECKING:  # pragma: no cover
+if TYPE_CHECKING:  # pragma: no cover - matplotlib: imported when a figure is drawn (_figure)
     from multiprocessing.connection import Connection
     from multiprocessing.context import ForkContext
     from multiprocessing.process import BaseProcess
+
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
 SUPPORT_COLOR = "0.85"
 IMPACT_COLOR = "tab:red"
@@ -60,6 +61,27 @@ _DPI = 110
 
 
 # ---------------------------------------------------------------------- helpers
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A new figure (no pyplot); matplotlib is imported here, not with this module (the CLI's --no-plots)."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize, dpi=_DPI)
+
+
+def _line_handle(**style: Any) -> Line2D:  # Any: matplotlib's Line2D keywords
+    """A legend handle: a line with no data."""
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], **style)
+
+
+def _patch_handle(**style: Any) -> Patch:  # Any: matplotlib's Patch keywords
+    """A legend handle: a filled patch."""
+    from matplotlib.patches import Patch
+
+    return Patch(**style)
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """Index ranges ``[start, stop]`` (inclusive) of the True runs of a 1-D bool mask."""
     mask = np.asarray(mask, dtype=bool)
@@ -155,7 +177,7 @@ def _leg_grid(n_legs: int) -> tuple[int, int]:
 
 def _leg_figure(results: Results, title: str) -> tuple[Figure, list]:
     rows, cols = _leg_grid(len(results.leg_names))
-    fig = Figure(figsize=(5.2 * cols + 1.0, 2.3 * rows + 1.2), dpi=_DPI)
+    fig = _figure(figsize=(5.2 * cols + 1.0, 2.3 * rows + 1.2))
     _margins(fig, rows, cols)
     axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel().tolist()
     fig.suptitle(title, fontsize=12)
@@ -193,13 +215,13 @@ def _finish_time_axes(axes: Sequence[Axes], time: np.ndarray, cols: int) -> None
 
 
 def _clipped_handle() -> Line2D:
-    return Line2D([], [], marker="^", color=IMPACT_COLOR, ls="none", ms=5, label="impact peak beyond the axis (value)")
+    return _line_handle(marker="^", color=IMPACT_COLOR, ls="none", ms=5, label="impact peak beyond the axis (value)")
 
 
 def _phase_legend(fig: Figure, extra: Sequence[Artist] = (), clipped: bool = False) -> None:
     handles: list[Artist] = list(extra) + [
-        Patch(color=SUPPORT_COLOR, label="support phase"),
-        Patch(color=IMPACT_COLOR, alpha=0.35, label="impact window"),
+        _patch_handle(color=SUPPORT_COLOR, label="support phase"),
+        _patch_handle(color=IMPACT_COLOR, alpha=0.35, label="impact window"),
     ]
     if clipped:
         handles.append(_clipped_handle())
@@ -235,7 +257,7 @@ def _joint_handles(results: Results, groups: list[np.ndarray], colors: Sequence[
             label = _joint_label(results, int(j), leg)
             if label not in seen:
                 seen.append(label)
-                handles.append(Line2D([], [], color=colors[c % len(colors)], lw=1.5, label=label))
+                handles.append(_line_handle(color=colors[c % len(colors)], lw=1.5, label=label))
     return handles
 
 
@@ -296,7 +318,7 @@ def plot_force_sums(results: Results) -> Figure:
     robot's weight ``results.weight`` [N] (the sum balances it outside impacts).
     """
     t = results.time
-    fig = Figure(figsize=(14.0, 6.4), dpi=_DPI)
+    fig = _figure(figsize=(14.0, 6.4))
     _margins(fig, 2, 3, left=0.8, wspace=0.85)
     axes = fig.subplots(2, 3, sharex=True).ravel().tolist()
     fig.suptitle("Sums of the feet forces and moments in $G_0$ (Fig. 5)", fontsize=12)
@@ -317,7 +339,7 @@ def plot_force_sums(results: Results) -> Figure:
         ax.set_title(f"{_panel_letter(a)} $\\Sigma {sym}_{{i{'xyz'[a % 3]}}}$", fontsize=10)
         ax.set_ylabel(f"$\\Sigma {sym}_{'xyz'[a % 3]}$ [{unit}]")
     _finish_time_axes(axes, t, 3)
-    handles: list[Artist] = [Patch(color=IMPACT_COLOR, alpha=0.35, label="impact window (any leg)")]
+    handles: list[Artist] = [_patch_handle(color=IMPACT_COLOR, alpha=0.35, label="impact window (any leg)")]
     if clipped:
         handles.append(_clipped_handle())
     _bottom_legend(fig, handles)
@@ -349,7 +371,7 @@ def _joint_panels(results: Results, title: str, series: np.ndarray, ylabel: str,
     _finish_time_axes(axes, t, _leg_grid(len(results.leg_names))[1])
     extra = _joint_handles(results, groups, colors)
     if limits is not None:
-        extra.append(Line2D([], [], color=LIMIT_COLOR, ls=":", label=r"$\pm$ torque limit"))
+        extra.append(_line_handle(color=LIMIT_COLOR, ls=":", label=r"$\pm$ torque limit"))
     _phase_legend(fig, extra, clipped=clipped)
     return fig
 
@@ -370,7 +392,7 @@ def plot_energy(results: Results) -> Figure:
     t = results.time
     groups = leg_joint_indices(results)
     cum = cumulative_energy(results)
-    fig = Figure(figsize=(8.0, 4.6), dpi=_DPI)
+    fig = _figure(figsize=(8.0, 4.6))
     _margins(fig, top=0.4, bottom=0.55)
     ax = fig.subplots()
     _shade(ax, t, results.any_impact, IMPACT_COLOR, 0.2)
@@ -385,7 +407,7 @@ def plot_energy(results: Results) -> Figure:
     ax.grid(True, lw=0.4, alpha=0.6)
     handles = [*ax.get_legend_handles_labels()[0]]
     if results.any_impact.any():
-        handles.append(Patch(color=IMPACT_COLOR, alpha=0.2, label="impact window (any leg)"))
+        handles.append(_patch_handle(color=IMPACT_COLOR, alpha=0.2, label="impact window (any leg)"))
     ax.legend(handles=handles, fontsize=8, loc="upper left")
     return fig
 
@@ -408,8 +430,8 @@ def plot_friction_utilisation(results: Results) -> Figure:
         ax.set_title(f"{_panel_letter(k)} {leg}", fontsize=10)
         ax.set_ylabel("utilisation [-]")
     _finish_time_axes(axes, t, _leg_grid(len(results.leg_names))[1])
-    extra = [Line2D([], [], color="tab:blue", lw=1.5, label="utilisation"),
-             Line2D([], [], color=LIMIT_COLOR, ls=":", label="friction pyramid (1)")]
+    extra = [_line_handle(color="tab:blue", lw=1.5, label="utilisation"),
+             _line_handle(color=LIMIT_COLOR, ls=":", label="friction pyramid (1)")]
     _phase_legend(fig, extra)
     return fig
 
@@ -520,6 +542,8 @@ class _PlotJob:
     """
 
     def __init__(self, ctx: ForkContext, results: Results, out: Path, formats: Sequence[str], jobs: int) -> None:
+        import matplotlib.figure  # noqa: F401 - once here, not in every forked child
+
         from hexapod_pin.lifecycle import signals_deferred
 
         stems = figure_stems(results)

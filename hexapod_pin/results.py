@@ -210,7 +210,8 @@ class Results:
         cols = self.columns()
         header = ",".join(cols)
         table = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
-        lines = [header] + [",".join(f"{x:.10g}" for x in row) for row in table]
+        row_format = ",".join(["%.10g"] * table.shape[1])  # one %-format per row: half the time of one per value
+        lines = [header] + [row_format % tuple(row) for row in table.tolist()]
         csv = atomic_write_text(directory / f"{stem}.csv", "\n".join(lines) + "\n")
         buffer = io.StringIO()
         writer = csv_module.writer(buffer, lineterminator="\n")

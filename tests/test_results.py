@@ -252,3 +252,19 @@ def test_load_corrupt_file_names_the_file(tmp_path: Path, damage: str) -> None:
     message = str(info.value)
     assert str(npz) in message and "\n" not in message
     assert "allow_pickle" not in message
+
+
+def test_csv_values_are_each_value_formatted_with_10_significant_digits(tmp_path: Path) -> None:
+    """results.csv (one %-format per row) holds, cell by cell, ``format(x, ".10g")`` of each column's
+    value: the per-value formatting it replaced, over magnitudes 1e-300..1e300, -0.0 and integers."""
+    res = _results(n=7, seed=3)
+    scale = 10.0 ** np.arange(-300, 301, 100)[:, None]  # one magnitude per row
+    res.foot_force_in_world[:] = res.foot_force_in_world * scale[:, :, None]
+    res.joint_torque[0, :3] = [-0.0, 1.0 / 3.0, 2.0**60]
+    res.save(tmp_path)
+    header, *rows = (tmp_path / "results.csv").read_text().splitlines()
+    cols = res.columns()
+    assert header.split(",") == list(cols)
+    expected = [",".join(format(float(c[k]), ".10g") for c in cols.values()) for k in range(res.n_steps)]
+    assert rows == expected
+    assert rows[0].split(",")[list(cols).index("leg1_coxa_torque")] == "-0"

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from hexapod_pin.params import LegMount, LinkParams, RigidBodyParams, RobotParams, load_robot_params
 
@@ -165,6 +164,19 @@ def _leg(params: RobotParams, mount: LegMount) -> list[str]:
     lines += _collision(pad_geom, (0.0, 0.0, -pad.thickness / 2), (0.0, 0.0, 0.0))
     lines.append("  </link>")
     return lines
+
+
+def quoteattr(value: str) -> str:
+    """``value`` as a quoted XML attribute, what ``xml.sax.saxutils.quoteattr`` returns (that module
+    imports urllib.request, ~20 ms of every CLI run)."""
+    for char, entity in (("&", "&amp;"), (">", "&gt;"), ("<", "&lt;"), ("\n", "&#10;"), ("\r", "&#13;"),
+                         ("\t", "&#9;")):  # fmt: skip
+        value = value.replace(char, entity)
+    if '"' not in value:
+        return f'"{value}"'
+    if "'" not in value:
+        return f"'{value}'"
+    return '"{}"'.format(value.replace('"', "&quot;"))
 
 
 def generate_urdf(params: RobotParams) -> str:

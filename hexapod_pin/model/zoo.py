@@ -9,7 +9,6 @@ resolve with the ``share`` folder as package directory.
 
 from __future__ import annotations
 
-import importlib.metadata
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -61,6 +60,8 @@ ZOO: dict[str, ZooEntry] = {
 @lru_cache(maxsize=1)
 def robots_dir() -> Path:
     """The ``robots`` folder of the installed example-robot-data distribution."""
+    import importlib.metadata  # here: ~30 ms to import, and a hexapod run never needs it
+
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:

@@ -11,15 +11,17 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _lapack_dgesv
 
 from hexapod_pin.qp.problem import QPProblem
 
 
 def _dgesv(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
-    """LAPACK dgesv (LU with partial pivoting): x of a x = b and LAPACK's info (0 = success)."""
-    _, _, x, info = _lapack_dgesv(a, b)
-    return x, int(info)
+    """LAPACK dgesv (LU with partial pivoting, numpy's): x of a x = b and 0, or (NaN, 1) where the LU
+    has an exactly zero pivot (LAPACK's info > 0; numpy raises). numpy, not scipy: no scipy import on a run."""
+    try:
+        return np.linalg.solve(a, b), 0
+    except np.linalg.LinAlgError:
+        return np.full_like(b, np.nan), 1
 
 
 class Polished(NamedTuple):
