@@ -1,4 +1,4 @@
-"""Touchdown impacts: the compliant impact forces of the feet landing at one sample.
+"""Touchdown impacts: the compliant impact forces of the feet landing at one touchdown instant.
 
 Model (README, "Impact"). Feet land with the plan's touchdown velocities. The actuators hold
 their joints through the millisecond the impact lasts, so the robot meets the ground as one
@@ -11,7 +11,8 @@ with ``M_bb`` the 6 x 6 locked-joint (composite) inertia of the floating base fr
 Pinocchio's CRBA, ``G`` (|S| x 6) the terrain normals times the base columns of the feet's
 linear Jacobians (so ``W^-1`` is the robot's effective-mass matrix at those feet, coupling
 them), ``F`` the Hunt-Crossley law of the contact layer for each foot and ``F_static`` the
-normal loads the QP gives those feet at the touchdown sample. It starts at ``delta = 0``,
+normal loads the QP gives those feet at the touchdown state (the plan's stages at the touchdown instant,
+:mod:`hexapod_pin.motion.touchdown_state`). It starts at ``delta = 0``,
 ``delta_dot`` = the normal touchdown speeds, and is integrated by the contact layer's landing
 integrator (:func:`hexapod_pin.contact.landing.integrate_landing`: Radau IIA, order 5, with
 its collocation polynomials read between the steps) until the feet have settled
@@ -27,7 +28,7 @@ In the dynamics, ``f_imp n`` is a known force on each landing foot, and the impu
 acceleration it gives the locked robot, ``da = [M_bb^-1 (J^T E)_b f_imp n; 0]``, is added to
 the planned acceleration. The base balance of the QP is then unchanged (the impact is
 balanced by the robot's deceleration, not by the other feet), so the QP's distribution at the
-touchdown sample holds through the sub-millisecond window and the impact adds its linear
+touchdown state holds through the sub-millisecond window and the impact adds its linear
 response: the landing feet's forces, the sum of the feet forces and the torques of every leg
 (through the coupling ``M_jb``) show the spike. The actuator limits constrain the QP's
 distribution, not the spike: impact torques are transient joint loads that the gearboxes take.
@@ -59,16 +60,16 @@ DENSE_POINTS = 8
 
 
 class ImpactWindow(NamedTuple):
-    """The impact of the feet landing at plan sample ``step``.
+    """The impact of the feet landing at the touchdown instant ``time``, first support sample ``step``.
 
     Attributes (k landing feet):
-        step: the plan sample where the feet land (the impact starts there).
+        step: the plan's first support sample of the landing feet.
         legs: 0-based leg indices (k,).
         normals_in_world: (k, 3) terrain normals at the footholds.
         touchdown_speeds: (k,) normal speeds into the ground [m/s].
         effective_mass: (k, k) the locked robot's effective-mass matrix W^-1 at the feet [kg].
-        static_loads: (k,) normal loads the QP gives the feet at the touchdown sample [N].
-        offsets: (m,) times after the touchdown sample [s] of the common impact sub-grid.
+        static_loads: (k,) normal loads the QP gives the feet at the touchdown state [N].
+        offsets: (m,) times [s] after the start of the impact (``time``) of the common impact sub-grid.
         forces: (m, k) impact force f_imp = max(F - F_static, 0) of each foot along its normal [N].
         torque_response: (k, nv - 6) joint torques per newton of each foot's impact force [N m / N].
         peak_forces [N] (of f_imp), durations [s] (its full width at half maximum), impulses [N s]:
@@ -76,6 +77,8 @@ class ImpactWindow(NamedTuple):
         equal to ``W^-1 (touchdown_speeds - final_speeds)`` (momentum of the locked robot).
         final_speeds: (k,) normal speeds at the end of the integrated window [m/s] (~0: settled;
         None for a landing without an integrated impact).
+        time: the touchdown instant [s] where the impact starts (NaN: at the plan sample ``step``).
+        landing: the integrated landing (None without one), read at other offsets by :func:`impact_forces`.
     """
 
     step: int
@@ -91,6 +94,21 @@ class ImpactWindow(NamedTuple):
     durations: np.ndarray
     impulses: np.ndarray
     final_speeds: np.ndarray | None = None
+    time: float = math.nan
+    landing: LandingSolution | None = None
+
+
+def impact_forces(window: ImpactWindow, offsets: np.ndarray) -> np.ndarray:
+    """f_imp = max(F - F_static, 0) (m, k) [N] of the window's feet at ``offsets`` (m,) [s] after its start
+    (zero outside the integrated window and for a landing without an integrated impact)."""
+    offsets = np.asarray(offsets, dtype=float)
+    out = np.zeros((offsets.size, len(window.legs)))
+    if window.landing is None:
+        return out
+    inside = (offsets >= 0.0) & (offsets <= window.landing.time[-1])
+    if inside.any():
+        out[inside] = np.maximum(window.landing.force_at(offsets[inside]) - window.static_loads, 0.0)
+    return out
 
 
 class _LockedRobot(NamedTuple):
@@ -240,7 +258,8 @@ def resolve_landings(
 
 
 class Landing(NamedTuple):
-    """The feet ``legs`` (0-based) landing at plan sample ``step``, robot configuration ``q``:
+    """The feet ``legs`` (0-based) landing at the touchdown instant ``time`` [s] (first support sample
+    ``step``; NaN: at that sample), robot configuration ``q`` there:
     ``velocities_in_world`` (k, 3) [m/s] just before touchdown, ``normals_in_world`` (k, 3),
     ``static_loads`` (k,) [N] their normal loads from the QP, ``patch_maps`` (n_legs, 3, 3); the
     sub-grid's offsets stay below ``sub_grid_end`` [s] (so the results' rows stay in time order)."""
@@ -252,7 +271,8 @@ class Landing(NamedTuple):
     normals_in_world: np.ndarray
     static_loads: np.ndarray
     patch_maps: np.ndarray
-    sub_grid_end: float = math.inf  # [s] after the touchdown sample: the next plan sample's offset
+    sub_grid_end: float = math.inf  # [s] after the touchdown: an upper bound of the sub-grid's offsets
+    time: float = math.nan
 
 
 class _Prepared(NamedTuple):
@@ -310,6 +330,8 @@ def _window(prepared: _Prepared, resolved: ResolvedLanding) -> ImpactWindow:
         durations=resolved.figures.durations,
         impulses=resolved.landing.excess_impulse,
         final_speeds=resolved.landing.penetration_rate[-1],
+        time=prepared.landing.time,
+        landing=resolved.landing,
     )
 
 

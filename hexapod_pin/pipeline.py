@@ -9,8 +9,10 @@ Per plan sample: Pinocchio RNEA + foot Jacobians give ``tau = U F + V`` and the 
 (:mod:`hexapod_pin.dynamics`), the contact layer gives each support foot's patch-moment
 map and friction regime, ProxSuite solves the torque-minimising QP
 (:mod:`hexapod_pin.qp`). At each touchdown the impact (:mod:`hexapod_pin.impact`)
-is resolved on a sub-grid of :data:`~hexapod_pin.impact.IMPACT_SAMPLES` extra samples
-starting at the touchdown sample, so the results' time axis is the plan's plus those.
+is resolved from the robot at the touchdown instant (``plan.touchdown_states``, the QP solved
+there too) on a sub-grid of :data:`~hexapod_pin.impact.IMPACT_SAMPLES` extra samples starting at
+that instant, so the results' time axis is the plan's plus those, in time order (plan samples
+inside a window carry its impact too).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from hexapod_pin.contact.patch import (
 )
 from hexapod_pin.dynamics import Dynamics
 from hexapod_pin.errors import InfeasibleError, ParameterError
-from hexapod_pin.impact import IMPACT_SAMPLES, ImpactWindow, Landing, touchdown_impacts
+from hexapod_pin.impact import IMPACT_SAMPLES, ImpactWindow, Landing, impact_forces, touchdown_impacts
 from hexapod_pin.kinematics import LegGeometry, tibia_axes
 from hexapod_pin.model.robot import LeggedRobot
 from hexapod_pin.params import RobotParams
@@ -125,41 +127,28 @@ def run(
     if options.weight is None and scenario.qp.weight != "identity":
         raise ParameterError("qp.weight", scenario.qp.weight, '"identity" (pass RunOptions(weight=W) for others)')
 
-    n_steps, n_legs = plan.support.shape
     n_joints = robot.nv - 6
     maps = _moment_maps(robot, plan, params, options)
-    landings = _landings(plan) if options.impacts else {}
-    impacts: list[ImpactWindow] = []
-    requests: list[Landing] = []
-    reserved: list[list[int]] = []  # result rows of each landing: touchdown sample, then the sub-grid
-
     dynamics = Dynamics(robot)
     qp = _force_qp(scenario, robot, options.weight)
-
-    n_rows = n_steps + (IMPACT_SAMPLES - 1) * len(landings)
-    table = _Table(n_rows, n_legs, n_joints)
     solved = _solve_samples(plan, maps, dynamics, qp, relax, scenario.name if progress else None)
-    row_of = table.fill(plan, solved, sorted(landings), IMPACT_SAMPLES - 1)
-    for k, events in sorted(landings.items()):
-        t, row = float(plan.time[k]), int(row_of[k])
-        # the touchdown sample, then the impact sub-grid (rows reserved by table.fill, filled once all the
-        # run's landings are integrated together): the QP's distribution plus the impacts' linear response
-        # (module docstring of hexapod_pin.impact)
+    states = _touchdown_states(robot, plan, params, options, dynamics, qp, relax, solved, maps)
+    landings = _landings(plan, states) if options.impacts else []
+    requests: list[Landing] = []
+    for j, events in landings:
+        # the impact starts at the touchdown instant, from the robot there (the plan's stages off the grid,
+        # hexapod_pin.motion.touchdown_state) with the QP's loads there (module docstring of hexapod_pin.impact)
         legs = [e.leg - 1 for e in events]
-        normals = plan.terrain_rotation[k, legs, :, 2]
-        static = np.einsum("ki,ki->k", table.force[row, legs], normals)
-        next_sample = float(plan.time[k + 1]) - t if k + 1 < n_steps else np.inf
-        requests.append(Landing(k, legs, plan.q[k], np.array([e.velocity_in_world for e in events]), normals,
-                                static, maps[k], next_sample))
-        reserved.append(list(range(row, row + IMPACT_SAMPLES)))
-    for request, rows, window in zip(requests, reserved, touchdown_impacts(robot, requests, params.contact)):
-        if window is None:  # no foot moved into the ground: keep the row count by repeating the sample
-            window = _no_impact(request.step, list(request.legs))
-        impacts.append(window)
-        _add_impact(table, rows, window)
-    results = _results(scenario, robot, plan, table, maps, qp, impacts)
+        normals = states.terrain_rotation[j, legs, :, 2]
+        static = np.einsum("ki,ki->k", states.solved.forces_in_world[j, legs], normals)
+        requests.append(Landing(events[0].step, legs, states.q[j], np.array([e.velocity_in_world for e in events]),
+                                normals, static, states.maps[j], time=float(states.time[j])))
+    impacts = [_no_impact(r.step, list(r.legs), r.time) if w is None else w
+               for r, w in zip(requests, touchdown_impacts(robot, requests, params.contact))]
+    table = _Table.of(plan, solved, maps, states, [(j, w) for (j, _), w in zip(landings, impacts)], n_joints)
+    results = _results(scenario, robot, plan, table, qp, impacts)
     _LOG.info("%s: %d samples (%d impact sub-samples), %d landings", scenario.name, results.n_steps,
-              results.n_steps - n_steps, len(impacts))
+              results.n_steps - plan.n_steps, len(impacts))
     return RunOutput(scenario, robot, terrain, plan, results, impacts)
 
 
@@ -170,24 +159,59 @@ def _moment_maps(robot: LeggedRobot, plan: MotionPlan, params: RobotParams, opti
     return np.zeros((*plan.support.shape, 3, 3))
 
 
-def _landings(plan: MotionPlan) -> dict[int, list[TouchdownEvent]]:
-    """Plan sample -> the touchdown events landing there."""
+class _States(NamedTuple):
+    """The robot where the impacts start (T states): the touchdown instants' states
+    (``plan.touchdown_states``) or, without them, the landing feet's first support samples."""
+
+    time: np.ndarray  # (T,) [s]
+    exact: bool  # at the touchdown instants (else at the plan samples ``steps``)
+    steps: np.ndarray  # (T,) the plan sample at or after each state
+    q: np.ndarray
+    v: np.ndarray
+    support: np.ndarray
+    terrain_rotation: np.ndarray
+    slip_velocity: np.ndarray
+    maps: np.ndarray
+    solved: SequenceResult
+
+
+def _touchdown_states(robot: LeggedRobot, plan: MotionPlan, params: RobotParams, options: RunOptions,
+                      dynamics: Dynamics, qp: ForceDistributionQP, relax: bool, solved: SequenceResult,
+                      maps: np.ndarray) -> _States:
+    """The states the impacts start from, with the QP solved there."""
+    td = plan.touchdown_states if options.impacts else None
+    if td is not None:
+        td_maps = _moment_maps(robot, td, params, options)
+        return _States(td.time, True, np.searchsorted(plan.time, td.time - 1e-9), td.q, td.v, td.support,
+                       td.terrain_rotation, td.slip_velocity, td_maps, _solve_samples(td, td_maps, dynamics, qp, relax))
+    steps = np.unique([e.step for e in plan.touchdowns]).astype(int) if options.impacts else np.zeros(0, dtype=int)
+    return _States(plan.time[steps], False, steps, plan.q[steps], plan.v[steps], plan.support[steps],
+                   plan.terrain_rotation[steps], plan.slip_velocity[steps], maps[steps],
+                   SequenceResult(*(np.asarray(x)[steps] for x in solved)))
+
+
+def _landings(plan: MotionPlan, states: _States) -> list[tuple[int, list[TouchdownEvent]]]:
+    """(state index, the touchdown events starting there), in time order."""
     landings: dict[int, list[TouchdownEvent]] = {}
     for event in plan.touchdowns:
-        landings.setdefault(event.step, []).append(event)
-    return landings
+        if states.exact:
+            j = int(np.argmin(np.abs(states.time - event.time)))
+        else:
+            j = int(np.flatnonzero(states.steps == event.step)[0])
+        landings.setdefault(j, []).append(event)
+    return sorted(landings.items())
 
 
-def _results(scenario: Scenario, robot: LeggedRobot, plan: MotionPlan, table: _Table, maps: np.ndarray,
+def _results(scenario: Scenario, robot: LeggedRobot, plan: MotionPlan, table: _Table,
              qp: ForceDistributionQP, impacts: list[ImpactWindow]) -> Results:
     """The filled table as :class:`Results`: foot-pad moments T = P F, friction utilisation per row."""
-    step_of_row = table.step
-    moments = np.einsum("rnij,rnj->rni", maps[step_of_row], table.force)
-    utilisation = friction_utilisation(table.force, table.support, plan.terrain_rotation[step_of_row],
-                                       plan.slip_velocity[step_of_row], qp.friction, qp.friction_factor)
+    moments = np.einsum("rnij,rnj->rni", table.maps, table.force)
+    utilisation = friction_utilisation(table.force, table.support, table.rotation, table.slip, qp.friction,
+                                       qp.friction_factor)
     extra = {"friction_utilisation": utilisation} if "friction_utilisation" in _RESULT_FIELDS else {}
     if "balance_margin" in _RESULT_FIELDS and plan.balance_margin is not None:  # [N], NaN off the planner's knots
-        extra["balance_margin"] = np.asarray(plan.balance_margin, dtype=float)[step_of_row]
+        margin = np.append(np.asarray(plan.balance_margin, dtype=float), np.nan)  # NaN off the grid
+        extra["balance_margin"] = margin[np.where(table.step < plan.n_steps, table.step, plan.n_steps)]
     return Results(
         time=table.time,
         support=table.support,
@@ -221,44 +245,63 @@ def _force_qp(scenario: Scenario, robot: LeggedRobot, weight: np.ndarray | None)
 
 
 class _Table:
-    """Preallocated result rows: the plan's samples and the impact sub-samples."""
+    """The result rows in time order: the plan's samples and, per impact, its window on the sub-grid
+    from the touchdown instant. ``step``: the state of each row (a plan sample k < N, or N + j: the
+    touchdown state j)."""
 
-    def __init__(self, n_rows: int, n_legs: int, n_joints: int) -> None:
-        self.step = np.zeros(n_rows, dtype=int)  # plan sample of each row
-        self.time = np.zeros(n_rows)
-        self.support = np.zeros((n_rows, n_legs), dtype=bool)
-        self.in_impact = np.zeros((n_rows, n_legs), dtype=bool)
-        self.force = np.zeros((n_rows, n_legs, 3))
-        self.impact = np.zeros((n_rows, n_legs, 3))
-        self.torque = np.zeros((n_rows, n_joints))
-        self.velocity = np.zeros((n_rows, n_joints))
-        self.status = np.zeros(n_rows, dtype=int)
-        self.iterations = np.zeros(n_rows, dtype=int)
-        self.solve_time = np.zeros(n_rows)
-        self.slack = np.zeros(n_rows)
+    @classmethod
+    def of(cls, plan: MotionPlan, solved: SequenceResult, maps: np.ndarray, states: _States,
+           windows: list[tuple[int, ImpactWindow]], n_joints: int) -> _Table:
+        """The rows of ``plan``'s samples (their QP answers) and of each window (state j's QP answer,
+        no new solve: solve time 0 beyond the window's first row), sorted by time (a plan sample before
+        a window row at the same time), then the impacts added to every row inside their windows."""
+        n = plan.n_steps
+        source = [np.arange(n)] + [np.full(len(w.offsets), n + j) for j, w in windows]
+        time = np.concatenate([plan.time] + [states.time[j] + w.offsets for j, w in windows])
+        kind = np.concatenate([np.zeros(n, dtype=int)] + [np.ones(len(w.offsets), dtype=int) for _, w in windows])
+        first = np.concatenate([np.ones(n, dtype=bool)] + [np.arange(len(w.offsets)) == 0 for _, w in windows])
+        order = np.lexsort((kind, time))
+        table = cls(plan, solved, maps, states, np.concatenate(source)[order], time[order], first[order], n_joints)
+        for (_, window), rows in zip(windows, np.split(np.argsort(order)[n:], np.cumsum(
+                [len(w.offsets) for _, w in windows])[:-1]) if windows else []):
+            table.add_impact(window, rows)
+        return table
 
-    def fill(self, plan: MotionPlan, solved: SequenceResult, landing_steps: list[int], extra: int) -> np.ndarray:
-        """The plan's samples in order, each landing sample followed by ``extra`` rows reserved for its
-        impact sub-grid that copy its QP answer (no new solve: solve time 0). Returns each sample's row."""
-        n_steps = plan.n_steps
-        landing = np.zeros(n_steps, dtype=int)
-        landing[landing_steps] = 1
-        row_of = np.arange(n_steps) + extra * (np.cumsum(landing) - landing)
-        step = np.repeat(np.arange(n_steps), 1 + extra * landing)  # plan sample of every row, in row order
-        if len(step) != len(self.step):
-            raise ValueError(f"{len(step)} rows for {len(self.step)} reserved")
-        status = np.where(solved.no_support, QP_NO_SUPPORT, np.where(solved.relaxed, QP_RELAXED, QP_SOLVED))
-        self.step[:] = step
-        self.time[:] = plan.time[step]
-        self.support[:] = plan.support[step]
-        self.velocity[:] = plan.v[step, 6:]
-        self.force[:] = solved.forces_in_world[step]
-        self.torque[:] = solved.torques[step]
-        self.status[:] = status[step]
-        self.iterations[:] = solved.iterations[step]
-        self.slack[:] = solved.slack[step]
-        self.solve_time[row_of] = solved.solve_time
-        return row_of
+    def __init__(self, plan: MotionPlan, solved: SequenceResult, maps: np.ndarray, states: _States,
+                 step: np.ndarray, time: np.ndarray, first: np.ndarray, n_joints: int) -> None:
+        both = SequenceResult(*(np.concatenate([x, y]) for x, y in zip(solved, states.solved)))
+        status = np.where(both.no_support, QP_NO_SUPPORT, np.where(both.relaxed, QP_RELAXED, QP_SOLVED))
+        self.step = step
+        self.time = time
+        self.support = np.concatenate([plan.support, states.support])[step]
+        self.in_impact = np.zeros(self.support.shape, dtype=bool)
+        self.force = both.forces_in_world[step]
+        self.impact = np.zeros_like(self.force)
+        self.torque = both.torques[step]
+        self.velocity = np.concatenate([plan.v[:, 6:], states.v[:, 6:]])[step]
+        self.status = status[step]
+        self.iterations = both.iterations[step]
+        self.solve_time = np.where(first, both.solve_time[step], 0.0)
+        self.slack = both.slack[step]
+        self.maps = np.concatenate([maps, states.maps])[step]
+        self.rotation = np.concatenate([plan.terrain_rotation, states.terrain_rotation])[step]
+        self.slip = np.concatenate([plan.slip_velocity, states.slip_velocity])[step]
+        assert n_joints == self.torque.shape[1]
+
+    def add_impact(self, window: ImpactWindow, rows: np.ndarray) -> None:
+        """Add an impact to its window's rows (f_imp on the sub-grid) and to the plan rows inside it
+        (f_imp at their times): the impact force along the normals, its torque response, in_impact."""
+        legs = list(window.legs)
+        start = float(self.time[rows[0]])
+        inside = np.flatnonzero((self.time >= start) & (self.time <= float(self.time[rows[-1]])))
+        plan_rows = np.setdiff1d(inside, rows)
+        offsets = self.time[plan_rows] - start
+        for sub, f in [*zip(rows, window.forces), *zip(plan_rows, impact_forces(window, offsets))]:
+            self.in_impact[sub, legs] = True
+            self.impact[sub, legs] += f[:, None] * window.normals_in_world
+            if window.torque_response.size:
+                self.torque[sub] += f @ window.torque_response
+            self.force[sub, legs] += f[:, None] * window.normals_in_world
 
 
 def _solve_samples(
@@ -287,26 +330,13 @@ def _solve_samples(
             bar.close()
 
 
-def _add_impact(table: _Table, rows: list[int], window: ImpactWindow) -> None:
-    """Write an impact onto its reserved rows (the touchdown row, then copies of it on the sub-grid)."""
-    legs = list(window.legs)
-    table.in_impact[rows[0], legs] = True
-    for j, sub in enumerate(rows[1:], start=1):
-        table.time[sub] = table.time[rows[0]] + float(window.offsets[j])
-        table.in_impact[sub, legs] = True
-        f = window.forces[j]
-        table.impact[sub, legs] = f[:, None] * window.normals_in_world
-        table.torque[sub] += f @ window.torque_response
-        table.force[sub] += table.impact[sub]
-
-
-def _no_impact(step: int, legs: list[int]) -> ImpactWindow:
+def _no_impact(step: int, legs: list[int], time: float) -> ImpactWindow:
     """A landing without normal speed: zero impact on the common sub-grid."""
     k = len(legs)
     zeros = np.zeros(k)
     return ImpactWindow(step, tuple(legs), np.tile([0.0, 0.0, 1.0], (k, 1)), zeros, np.zeros((k, k)), zeros,
                         np.linspace(0.0, 1e-6, IMPACT_SAMPLES), np.zeros((IMPACT_SAMPLES, k)), np.zeros((k, 0)),
-                        zeros, zeros, zeros)
+                        zeros, zeros, zeros, time=time)
 
 
 def _metadata(scenario: Scenario, robot: LeggedRobot, impacts: list[ImpactWindow]) -> dict[str, Any]:  # JSON
@@ -319,7 +349,7 @@ def _metadata(scenario: Scenario, robot: LeggedRobot, impacts: list[ImpactWindow
         "torque_limit": robot.torque_limits.tolist(),
         "versions": _versions(),
         "impacts": [
-            {"leg": leg + 1, "step": w.step, "speed": float(w.touchdown_speeds[i]),
+            {"leg": leg + 1, "step": w.step, "time": float(w.time), "speed": float(w.touchdown_speeds[i]),
              "effective_mass": float(w.effective_mass[i, i]), "peak_force": float(w.peak_forces[i]),
              "duration": float(w.durations[i]), "impulse": float(w.impulses[i])}
             for w in impacts for i, leg in enumerate(w.legs)

@@ -52,6 +52,7 @@ from hexapod_pin.motion.motion_plan import MotionPlan
 from hexapod_pin.motion.pad_contact import pad_contact_of, resolved_pad_contact, rim_contact_feet
 from hexapod_pin.motion.pose import InitialPose, initial_pose
 from hexapod_pin.motion.reach import solve_on_terrain
+from hexapod_pin.motion.touchdown_state import touchdown_states
 from hexapod_pin.motion.trunk import TrunkContext, TrunkMotion, nominal_trunk
 from hexapod_pin.motion.trunk_stage import plan_trunk
 from hexapod_pin.scenario import Scenario, checked_scenario
@@ -86,7 +87,9 @@ def build_plan(scenario: Scenario, robot: LeggedRobot) -> MotionPlan:
                            contacts.schedule, contacts, feet, feet_terrain[..., :, 2], nominal, pose, ik)
     trunk = plan_trunk(context)
     joints = solve_on_terrain(ik, trunk.state, scenario)
-    return assemble_plan(scenario, pose, contacts, context, trunk, joints, feet_terrain)
+    plan = assemble_plan(scenario, pose, contacts, context, trunk, joints, feet_terrain)
+    plan.touchdown_states = touchdown_states(context, trunk, joints, plan)  # off the grid (issue 12 item 6)
+    return plan
 
 
 def foot_targets(scenario: Scenario, robot: LeggedRobot, pose: InitialPose, contacts: ContactSchedule,

@@ -71,7 +71,9 @@ class MotionPlan:
         near_singular (N,n) bool; touchdowns: list of :class:`TouchdownEvent`;
         cycle_times (n_cycles,) [s]; scenario: the :class:`Scenario` used; balance_margin (N,)
         or None: the trunk planner's per-sample balance margin (units documented by the planner,
-        see :mod:`hexapod_pin.motion.trunk`), None when the planner computes none.
+        see :mod:`hexapod_pin.motion.trunk`), None when the planner computes none;
+        touchdown_states: the plan's stages at the distinct touchdown instants, off the grid
+        (:mod:`hexapod_pin.motion.touchdown_state`; not saved by :meth:`save`), or None.
     """
 
     time: np.ndarray
@@ -98,6 +100,7 @@ class MotionPlan:
     scenario: Scenario
     notes: dict[str, float] = field(default_factory=dict)
     balance_margin: np.ndarray | None = None
+    touchdown_states: MotionPlan | None = None
 
     @property
     def n_steps(self) -> int:
