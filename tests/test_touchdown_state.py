@@ -6,6 +6,7 @@ impacts independent of the grid's phase."""
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -65,7 +66,9 @@ def _stages(scenario: Scenario, robot: LeggedRobot) -> Stages:
 
 
 def _at(stages: Stages, times: np.ndarray) -> MotionPlan:
-    out = touchdown_states(stages.context, stages.trunk, stages.joints, stages.plan, np.asarray(times, dtype=float))
+    c = stages.context
+    out = touchdown_states(c, stages.trunk, stages.joints, stages.plan,
+                           partial(assemble_plan, c.scenario, c.pose, c.contacts), np.asarray(times, dtype=float))
     assert out is not None
     return out
 

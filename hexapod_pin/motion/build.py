@@ -88,7 +88,8 @@ def build_plan(scenario: Scenario, robot: LeggedRobot) -> MotionPlan:
     trunk = plan_trunk(context)
     joints = solve_on_terrain(ik, trunk.state, scenario)
     plan = assemble_plan(scenario, pose, contacts, context, trunk, joints, feet_terrain)
-    plan.touchdown_states = touchdown_states(context, trunk, joints, plan)  # off the grid (issue 12 item 6)
+    plan.touchdown_states = touchdown_states(context, trunk, joints, plan,  # off the grid (issue 12 item 6)
+                                             partial(assemble_plan, scenario, pose, contacts))
     return plan
 
 

@@ -154,7 +154,8 @@ class MotionPlan:
             scenario = scenario_from_mapping(json.loads(str(data["scenario_json"])), check=False)
             notes = json.loads(str(data["notes_json"]))
             margin = np.array(data["balance_margin"]) if "balance_margin" in data.files else None
-        return cls(**values, touchdowns=touchdowns, scenario=scenario, notes=notes, balance_margin=margin)
+        return cls(**values, touchdowns=touchdowns, scenario=scenario, notes=notes, balance_margin=margin,
+                   touchdown_states=None)
 
 
 __all__ = ["MotionPlan", "TouchdownEvent"]

@@ -34,6 +34,7 @@ Per stage, at a time ``t`` with neighbouring samples ``t_(k-1) < t <= t_k``:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from hexapod_pin.motion.motion_plan import MotionPlan
 from hexapod_pin.motion.pad_contact import contact_points, pad_contact_of, rim_offset
 from hexapod_pin.motion.pose import InitialPose
 from hexapod_pin.motion.trunk import TrunkContext, TrunkMotion, nominal_trunk
+from hexapod_pin.terrain import Terrain
 from hexapod_pin.trajectory import TrunkState
 
 #: Largest difference [rad] between a planner's and the nominal trunk attitude treated as none.
@@ -134,27 +136,32 @@ def rim_feet_at(plan_feet: FootMotion, nominal: FootMotion, contacts: ContactSch
     return nominal._replace(position=pos, velocity=vel, acceleration=acc)
 
 
-def with_rim_ground(robot_geometry_axes: np.ndarray, feet: FootMotion, nominal: FootMotion, terrain: object,
+def with_rim_ground(axes_in_world: np.ndarray, feet: FootMotion, nominal: FootMotion, terrain: Terrain,
                     radius: float, depth: float) -> FootMotion:
     """``feet`` with the pad-rim stage's ground points (the lowest rim point H = G - R e under each support
-    pad, the normal taken at H after one refinement) and material slip (the nominal contact point's)."""
+    pad, ``axes_in_world`` (m, n, 3) the tibia axes; the normal taken at H after one refinement) and
+    material slip (the nominal contact point's)."""
     sup = feet.support
     ground = feet.position[..., :2].copy()
-    normal = terrain.normal(ground)  # type: ignore[attr-defined]
-    zeros = np.zeros_like(robot_geometry_axes)
+    normal = terrain.normal(ground)
+    zeros = np.zeros_like(axes_in_world)
     for _ in range(2):
-        offset = rim_offset(robot_geometry_axes, zeros, zeros, normal, radius)[0]
+        offset = rim_offset(axes_in_world, zeros, zeros, normal, radius)[0]
         ground = np.where(sup[..., None], feet.position[..., :2] - offset[..., :2], feet.position[..., :2])
-        normal = terrain.normal(ground)  # type: ignore[attr-defined]
-    slip = np.where(sup[..., None], contact_points(terrain, nominal, depth)[1], 0.0)  # type: ignore[arg-type]
+        normal = terrain.normal(ground)
+    slip = np.where(sup[..., None], contact_points(terrain, nominal, depth)[1], 0.0)
     return feet._replace(slip_velocity=slip, ground_xy=ground)
 
 
+#: ``assemble(context, trunk, joints)``: the plan of the stages' results (build_plan's assemble_plan).
+Assemble = Callable[[TrunkContext, TrunkMotion, JointMotion], MotionPlan]
+
+
 def touchdown_states(context: TrunkContext, trunk: TrunkMotion, joints: JointMotion, plan: MotionPlan,
-                     times: np.ndarray | None = None) -> MotionPlan | None:
+                     assemble: Assemble, times: np.ndarray | None = None) -> MotionPlan | None:
     """The plan's stages at the distinct touchdown instants (or at ``times`` [s], each after the first
-    sample), as a MotionPlan on those instants; None without touchdowns or for a planner that turns
-    the trunk (module docstring)."""
+    sample), as a MotionPlan on those instants (made by ``assemble``); None without touchdowns or for a
+    planner that turns the trunk (module docstring)."""
     if times is None:
         times = np.unique([e.time for e in plan.touchdowns])
     times = np.asarray(times, dtype=float)
@@ -173,9 +180,7 @@ def touchdown_states(context: TrunkContext, trunk: TrunkMotion, joints: JointMot
         feet = _rim_ground(context, trunk_td, solved, feet, nominal)
     sub = dataclasses.replace(context, time=times, gait_time=_gait_time(contacts, times), feet=feet,
                               nominal=trunk_td, ik=ik)
-    from hexapod_pin.motion.build import assemble_plan
-
-    return assemble_plan(scenario, context.pose, contacts, sub, TrunkMotion(trunk_td), solved._replace(feet=feet))
+    return assemble(sub, TrunkMotion(trunk_td), solved._replace(feet=feet))
 
 
 def _rim_ground(context: TrunkContext, trunk: TrunkState, solved: JointMotion, feet: FootMotion,
@@ -190,9 +195,9 @@ def _rim_ground(context: TrunkContext, trunk: TrunkState, solved: JointMotion, f
 
 
 def _gait_time(contacts: ContactSchedule, times: np.ndarray) -> np.ndarray:
-    from hexapod_pin.motion.build import gait_time
+    """The gait clock [s] at ``times`` (build_plan's ``gait_time``: g0 + tau until the trunk stops, then real time)."""
+    t_stop = contacts.warp.t_stop
+    return np.where(times <= t_stop, contacts.g0 + contacts.warp.clock(times).tau, contacts.g_end + (times - t_stop))
 
-    return gait_time(contacts, contacts.warp.clock(times), times)
 
-
-__all__ = ["quintic_hermite", "rim_feet_at", "taylor", "touchdown_states", "trunk_at", "with_rim_ground"]
+__all__ = ["Assemble", "quintic_hermite", "rim_feet_at", "taylor", "touchdown_states", "trunk_at", "with_rim_ground"]
