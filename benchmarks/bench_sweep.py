@@ -132,18 +132,30 @@ CHUNK: int | None = None
 
 def dask_run(spec: Any, out: Path, cluster: Any, workers: int, idle_cpu: float) -> dict[str, float]:
     """One sweep on ``cluster``: rate, the workers' mean point time and utilisation, client CPU per point."""
+    import psutil
+    from distributed import Client
+
     from hexapod_pin.sweep import read_points, run_sweep
 
-    cpu0 = time.process_time()
+    with Client(cluster.scheduler_address) as client:
+        procs = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
+
+    def workers_cpu() -> float:
+        return sum(sum(p.cpu_times()[:2]) for p in procs)
+
+    cpu0, wcpu0 = time.process_time(), workers_cpu()
     report = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False, plots=False, chunk=CHUNK)
-    cpu = time.process_time() - cpu0 - idle_cpu * report.elapsed
+    main_cpu, wcpu = time.process_time() - cpu0, workers_cpu() - wcpu0
+    cpu = main_cpu - idle_cpu * report.elapsed
     n = report.computed
     assert n == len(spec_points(spec)) and report.statuses.get("error", 0) == 0, report.statuses
     rows = read_points(out)
     worker_time, worker_cpu = float(rows["wall_time"].sum()), float(rows["cpu_time"].sum())
     return {"elapsed": report.elapsed, "rate": n / report.elapsed, "worker_point_time": worker_time / n,
             "worker_point_cpu": worker_cpu / n, "core_share": worker_cpu / worker_time,
-            "utilisation": worker_time / (report.elapsed * workers), "client_cpu_per_point": cpu / n}
+            "utilisation": worker_time / (report.elapsed * workers), "client_cpu_per_point": cpu / n,
+            "main_process_cpu_per_point": main_cpu / n, "worker_processes_cpu_per_point": wcpu / n,
+            "tasks": report.tasks}
 
 
 def spec_points(spec: Any) -> list[dict[str, Any]]:
@@ -209,7 +221,8 @@ def tiny_section(work: Path, cluster: Any, client: Any, n_noop: int, n_tiny: int
     return {"noop_map_per_task": per_map, "noop_submit_per_task": per_submit, "round_trip": round_trip,
             "tiny_rate": tiny["rate"],
             "tiny_per_point": 1.0 / tiny["rate"], "tiny_worker_point_time": tiny["worker_point_time"],
-            "tiny_client_cpu_per_point": tiny["client_cpu_per_point"]}
+            "tiny_client_cpu_per_point": tiny["client_cpu_per_point"],
+            "tiny_main_process_cpu_per_point": tiny["main_process_cpu_per_point"], "tiny_tasks": tiny["tasks"]}
 
 
 def report(steps: dict[str, float], inproc: float, dask: dict[str, dict[str, float]], tiny: dict[str, float],
@@ -241,7 +254,12 @@ def report(steps: dict[str, float], inproc: float, dask: dict[str, dict[str, flo
              "b": two["utilisation"]},
             {"q": "client + scheduler CPU per point [ms] (the idle background of "
                   f"{1e3 * dask['background']['idle_cpu_per_s']:.0f} ms/s taken out)",
-             "a": 1e3 * one["client_cpu_per_point"], "b": 1e3 * two["client_cpu_per_point"]}]
+             "a": 1e3 * one["client_cpu_per_point"], "b": 1e3 * two["client_cpu_per_point"]},
+            {"q": "CPU per point of this process, all of it (client, scheduler, nannies, background) [ms]",
+             "a": 1e3 * one["main_process_cpu_per_point"], "b": 1e3 * two["main_process_cpu_per_point"]},
+            {"q": "CPU per point of the worker processes, all of it [ms]",
+             "a": 1e3 * one["worker_processes_cpu_per_point"], "b": 1e3 * two["worker_processes_cpu_per_point"]},
+            {"q": "Dask tasks (chunks) for the points", "a": one["tasks"], "b": two["tasks"]}]
     print_table("LocalCluster, 1 and 2 single-threaded workers (median of the repeats)", rows,
                 [("q", "quantity", ""), ("a", "1 worker", "{:.3g}"), ("b", "2 workers", "{:.3g}")])
     slowdown = two["worker_point_time"] / one["worker_point_time"]
