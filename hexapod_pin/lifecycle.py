@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import ctypes.util
 import signal
 import threading
 from collections.abc import Iterator
@@ -100,9 +99,8 @@ def reset_signals_in_child() -> None:
 def die_with_parent(signum: int = signal.SIGTERM) -> bool:
     """Ask the kernel to send ``signum`` to this process when its parent exits (Linux ``prctl``);
     returns whether that was possible. Safe in a ``preexec_fn``."""
-    name = ctypes.util.find_library("c")
-    try:
-        libc = ctypes.CDLL(name or "libc.so.6", use_errno=True)
+    try:  # the process's own symbols, libc's among them (ctypes.util.find_library runs ldconfig: not here)
+        libc = ctypes.CDLL(None, use_errno=True)
         return int(libc.prctl(_PR_SET_PDEATHSIG, int(signum), 0, 0, 0)) == 0
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         return False

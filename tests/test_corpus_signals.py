@@ -130,3 +130,38 @@ def test_broken_pipe_is_quiet(tmp_path: Path) -> None:
     proc = subprocess.run(f"'{sys.executable}' '{SCRIPT}' --list | head -1", shell=True, cwd=tmp_path,
                           capture_output=True, text=True, timeout=TIMEOUT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.stdout.count("\n") == 1 and proc.stderr == "", proc.stderr
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (absent or a zombie: it ended)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("die", [True, False], ids=["die_with_parent", "control"])
+def test_a_child_started_with_die_with_parent_ends_with_its_parent(tmp_path: Path, die: bool) -> None:
+    """lifecycle.die_with_parent as a preexec_fn (the live replay's server): when the process that
+    started the child exits, the child gets SIGTERM; without it (control) the child outlives it."""
+    starter = (
+        f"import subprocess, sys; sys.path.insert(0, {str(ROOT)!r})\n"
+        "from hexapod_pin.lifecycle import die_with_parent\n"
+        "p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'], stdout=subprocess.DEVNULL, "
+        f"stderr=subprocess.DEVNULL, preexec_fn={'die_with_parent' if die else 'None'})\n"
+        "print(p.pid, flush=True)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", starter], capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    pid = int(proc.stdout.split()[0])
+    try:
+        deadline = time.monotonic() + 30.0
+        while _alive(pid) and time.monotonic() < deadline and die:
+            time.sleep(0.05)
+        if not die:
+            time.sleep(1.0)
+        assert _alive(pid) is not die
+    finally:
+        if _alive(pid):
+            os.kill(pid, signal.SIGKILL)
