@@ -13,7 +13,7 @@ which the load inflates less than the wall time.
 ``--bytecode cached`` (default): the children write and reuse bytecode in a private
 ``PYTHONPYCACHEPREFIX`` (one untimed warm-up run per tree and command), like an installed package;
 ``none``: ``PYTHONDONTWRITEBYTECODE=1``, every module of the tree is compiled from source on every
-run (what a checkout run with that variable set pays, ~0.5 s more here).
+run (what a checkout run with that variable set pays: ~0.2 s of CPU for ~75 modules here).
 
 ``--phases``: what the CLI's time is made of, each in a fresh interpreter: the interpreter's start
 (``-c pass``, ``-S -c pass``), the imports (numpy, pinocchio, proxsuite, ``hexapod_pin.pipeline``,

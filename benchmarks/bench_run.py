@@ -138,16 +138,20 @@ def _robot_cold(scenario: Any, repeat: int) -> float:
 
 
 def _cli_wall(repeat: int, root: Path) -> float:
-    """Median wall time [s] of the CLI's Case I without plots or replay, fresh interpreter each time."""
+    """Median wall time [s] of the CLI's Case I without plots or replay, fresh interpreter each time;
+    bytecode cached in a private PYTHONPYCACHEPREFIX after one untimed run, as an installed package
+    (``bench_cli.py --bytecode none``: what PYTHONDONTWRITEBYTECODE=1 adds)."""
     walls = []
-    env = dict(os.environ, PYTHONPATH=str(root))
     with tempfile.TemporaryDirectory() as out:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env.update(PYTHONPATH=str(root), PYTHONPYCACHEPREFIX=f"{out}/pycache")
         cmd = [sys.executable, str(root / "scripts" / "run_gait.py"), "--scenario", "staircase", "--out",
                f"{out}/case1", "--no-plots", "--no-html", "--quiet"]
-        for _ in range(repeat):
+        for i in range(repeat + 1):
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out, env=env)
-            walls.append(time.perf_counter() - t0)
+            if i:  # the first run writes the bytecode
+                walls.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 raise SystemExit(f"CLI failed ({proc.returncode}): {proc.stderr[-2000:]}")
     return float(np.median(walls))
