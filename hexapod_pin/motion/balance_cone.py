@@ -25,6 +25,7 @@ end-effector parameterization", RA-L 2018 (towr).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import daqp
@@ -36,8 +37,10 @@ __all__ = [
     "MarginModel",
     "SupportCone",
     "TorqueFaces",
+    "TorqueModel",
     "balance_margin",
     "margin_model",
+    "margin_models",
     "wrench_map",
     "needed_friction",
     "support_cone",
@@ -131,14 +134,19 @@ class MarginModel(NamedTuple):
 
 def wrench_map(cone: SupportCone, com: np.ndarray) -> np.ndarray:
     """G (6, 3m): the support forces' resultant and moment about ``com``, ``[Sum F_i; Sum (p_i - c) x F_i]``."""
-    m = cone.legs.size
-    arms = cone.position - com
-    out = np.zeros((6, m, 3))
-    out[0, :, 0] = out[1, :, 1] = out[2, :, 2] = 1.0
-    out[3, :, 1], out[3, :, 2] = -arms[:, 2], arms[:, 1]
-    out[4, :, 0], out[4, :, 2] = arms[:, 2], -arms[:, 0]
-    out[5, :, 0], out[5, :, 1] = -arms[:, 1], arms[:, 0]
-    return out.reshape(6, 3 * m)
+    return _wrench_maps(cone.position[None], np.asarray(com, dtype=float)[None])[0]
+
+
+def _wrench_maps(position: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """:func:`wrench_map` of g knots at once: feet ``position`` (g, m, 3), ``com`` (g, 3) -> (g, 6, 3m)."""
+    g, m = position.shape[:2]
+    arms = position - com[:, None]
+    out = np.zeros((g, 6, m, 3))
+    out[:, 0, :, 0] = out[:, 1, :, 1] = out[:, 2, :, 2] = 1.0
+    out[:, 3, :, 1], out[:, 3, :, 2] = -arms[..., 2], arms[..., 1]
+    out[:, 4, :, 0], out[:, 4, :, 2] = arms[..., 2], -arms[..., 0]
+    out[:, 5, :, 0], out[:, 5, :, 1] = -arms[..., 1], arms[..., 0]
+    return out.reshape(g, 6, 3 * m)
 
 
 class TorqueFaces(NamedTuple):
@@ -150,20 +158,50 @@ class TorqueFaces(NamedTuple):
     offset: np.ndarray
 
 
+class TorqueModel(NamedTuple):
+    """The joint rows of the equations of motion at K knots, ``tau = joint_bias - Sum_i J_i^T F_i``:
+    ``joint_bias`` (K, nj) [N m] = ``rnea(q, v, a)[6:]``, ``foot_jacobian`` (K, n_legs, 3, nj) [m] the
+    force points' linear LOCAL_WORLD_ALIGNED Jacobians on the joints, ``limits`` (nj,) [N m] |tau| bounds."""
+
+    joint_bias: np.ndarray
+    foot_jacobian: np.ndarray
+    limits: np.ndarray
+
+
 def torque_faces(cone: SupportCone, joint_bias: np.ndarray, foot_jacobian: np.ndarray,
                  limits: np.ndarray) -> TorqueFaces:
     """|tau| <= ``limits`` (nj,) [N m] with ``tau = joint_bias - Sum_i J_i^T F_i`` (the joint rows of the
     equations of motion at the sample's q, v, a: ``joint_bias`` (nj,) [N m] = ``rnea(q, v, a)[6:]``,
     ``foot_jacobian`` (n_legs, 3, nj) [m] the foot points' linear LOCAL_WORLD_ALIGNED Jacobians on the
     joints), for the joints some support force moves (the others' torques do not depend on F)."""
-    jac = foot_jacobian[cone.legs]  # (m, 3, nj)
-    per_joint = jac.transpose(2, 0, 1).reshape(jac.shape[2], -1)  # tau = b - per_joint @ F
-    norm = np.linalg.norm(per_joint, axis=1)
-    keep = norm > 1e-12 * max(float(norm.max(initial=0.0)), 1e-300)
-    unit = per_joint[keep] / norm[keep, None]
-    bias, limit = joint_bias[keep] / norm[keep], np.asarray(limits, dtype=float)[keep] / norm[keep]
+    per_joint = _per_joint(foot_jacobian[cone.legs][None])[0]
+    keep = _moved(per_joint[None])[0]
+    rows, offset = _torque_rows(per_joint[None], np.asarray(joint_bias, dtype=float)[None],
+                                np.asarray(limits, dtype=float), keep)
+    return TorqueFaces(rows[0], offset[0])
+
+
+def _per_joint(jacobian: np.ndarray) -> np.ndarray:
+    """The support feet's Jacobians (g, m, 3, nj) as the map (g, nj, 3m) with ``tau = b - map @ F``."""
+    g, m, _, nj = jacobian.shape
+    return jacobian.transpose(0, 3, 1, 2).reshape(g, nj, 3 * m)
+
+
+def _moved(per_joint: np.ndarray) -> np.ndarray:
+    """(g, nj) bool: the joints some support force moves (row norm above 1e-12 of the knot's largest)."""
+    norm = np.linalg.norm(per_joint, axis=2)
+    return norm > 1e-12 * np.maximum(norm.max(axis=1, initial=0.0), 1e-300)[:, None]
+
+
+def _torque_rows(per_joint: np.ndarray, joint_bias: np.ndarray, limits: np.ndarray,
+                 keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit torque-face rows (g, 2r, 3m) and offsets (g, 2r) [N] of g knots moving the same joints ``keep`` (nj,)."""
+    rows = per_joint[:, keep]
+    norm = np.linalg.norm(rows, axis=2)
+    unit = rows / norm[..., None]
+    bias, limit = joint_bias[:, keep] / norm, limits[keep] / norm
     # tau <= limit  <=>  unit @ F >= (b - limit) / |row|;  tau >= -limit  <=>  -unit @ F >= -(b + limit) / |row|
-    return TorqueFaces(np.vstack([unit, -unit]), np.concatenate([bias - limit, -(bias + limit)]))
+    return np.concatenate([unit, -unit], axis=1), np.concatenate([bias - limit, -(bias + limit)], axis=1)
 
 
 def margin_model(cone: SupportCone, com: np.ndarray, force: np.ndarray, moment_rate: np.ndarray,
@@ -173,31 +211,97 @@ def margin_model(cone: SupportCone, com: np.ndarray, force: np.ndarray, moment_r
     (their distances count in the margin like the friction faces'), None = no torque limits."""
     if cone.legs.size == 0:
         return MarginModel(-math.inf, -math.inf, np.zeros(6), np.eye(6))
-    g_map = wrench_map(cone, com)
-    if _spans_a_plane(cone.position):  # forces at three non-collinear points produce every wrench
-        left = np.zeros((6, 0))
-    else:
-        u, sv, _ = np.linalg.svd(g_map)
-        rank = int(np.sum(sv > 1e-9 * sv[0]))
-        left = u[:, rank:]
-    wrench = np.concatenate([force, moment_rate])
-    off = left.T @ wrench
-    projected = wrench - left @ off
-    value, gradient, torque_price = _margin_lp(cone, g_map, projected, weight, torque)
-    exact = value if float(np.max(np.abs(off), initial=0.0)) <= 1e-12 * weight else -math.inf
-    return MarginModel(exact, value, gradient, left, torque_price > 1e-9)
+    rows = None if torque is None else (torque.rows[None], torque.offset[None])
+    return _group_models([cone], np.asarray(com, dtype=float)[None], np.concatenate([force, moment_rate])[None],
+                         weight, rows)[0]
+
+
+def margin_models(cones: Sequence[SupportCone], com: np.ndarray, force: np.ndarray, moment_rate: np.ndarray,
+                  weight: float, torque: TorqueModel | None = None) -> list[MarginModel]:
+    """:func:`margin_model` of K knots at once (knot j: ``cones[j]``, ``com[j]``, ``force[j]``,
+    ``moment_rate[j]``, and with ``torque`` the torque faces of :func:`torque_faces` from its rows
+    ``j``): the knots with the same number of support feet, friction rows and moved joints share one
+    array build; each knot's LP is then solved (DAQP) as :func:`margin_model` solves it."""
+    wrench = np.concatenate([np.asarray(force, dtype=float), np.asarray(moment_rate, dtype=float)], axis=1)
+    out: list[MarginModel | None] = [None] * len(cones)
+    groups: dict[tuple[int, bytes, bytes], list[int]] = {}
+    for j, cone in enumerate(cones):
+        if cone.legs.size == 0:
+            out[j] = MarginModel(-math.inf, -math.inf, np.zeros(6), np.eye(6))
+            continue
+        key = (cone.legs.size, cone.faces_active.tobytes(), cone.equality_active.tobytes())
+        groups.setdefault(key, []).append(j)
+    for members in groups.values():
+        for idx, rows in _torque_groups([cones[j] for j in members], np.array(members), torque):
+            models = _group_models([cones[j] for j in idx], com[idx], wrench[idx], weight, rows)
+            for j, model in zip(idx, models):
+                out[j] = model
+    return [m for m in out if m is not None]
+
+
+def _torque_groups(cones: list[SupportCone], idx: np.ndarray, torque: TorqueModel | None
+                   ) -> list[tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]]:
+    """Knots ``idx`` (their ``cones``, same support size) split by the joints their support forces move,
+    each with its torque-face rows and offsets (None without ``torque``)."""
+    if torque is None:
+        return [(idx, None)]
+    legs = np.array([cone.legs for cone in cones])
+    per_joint = _per_joint(torque.foot_jacobian[idx[:, None], legs])
+    keep = _moved(per_joint)
+    split: dict[bytes, list[int]] = {}
+    for i, row in enumerate(keep):
+        split.setdefault(row.tobytes(), []).append(i)
+    out = []
+    for members in split.values():
+        sel = np.array(members)
+        out.append((idx[sel], _torque_rows(per_joint[sel], torque.joint_bias[idx[sel]],
+                                           np.asarray(torque.limits, dtype=float), keep[sel[0]])))
+    return out
+
+
+def _group_models(cones: list[SupportCone], com: np.ndarray, wrench: np.ndarray, weight: float,
+                  torque: tuple[np.ndarray, np.ndarray] | None) -> list[MarginModel]:
+    """:func:`margin_model` of g knots with the same support size, friction rows and torque rows."""
+    position = np.array([cone.position for cone in cones])
+    g_map = _wrench_maps(position, com)
+    plane = _spans_planes(position)
+    left = [np.zeros((6, 0)) if plane[i] else _unproduced(g_map[i]) for i in range(len(cones))]
+    off = [lft.T @ w for lft, w in zip(left, wrench)]
+    projected = np.array([w - lft @ o for lft, w, o in zip(left, wrench, off)])
+    values, gradients, prices = _margin_lps(cones, g_map, projected, weight, torque)
+    out = []
+    for i in range(len(cones)):
+        exact = values[i] if float(np.max(np.abs(off[i]), initial=0.0)) <= 1e-12 * weight else -math.inf
+        out.append(MarginModel(float(exact), float(values[i]), gradients[i], left[i], bool(prices[i] > 1e-9)))
+    return out
+
+
+def _unproduced(g_map: np.ndarray) -> np.ndarray:
+    """(6, r): an orthonormal basis of the wrenches no foot force produces (G's left null space)."""
+    u, sv, _ = np.linalg.svd(g_map)
+    rank = int(np.sum(sv > 1e-9 * sv[0]))
+    return u[:, rank:]
 
 
 def _spans_a_plane(position: np.ndarray) -> bool:
     """Whether some three of the points (m, 3) [m] are clearly not collinear (a triangle's doubled
     area above 1e-6 of the squared spread)."""
-    if position.shape[0] < 3:
-        return False
-    d = position[1:] - position[0]
-    spread = float(np.max(np.einsum("ij,ij->i", d, d)))
-    far = d[int(np.argmax(np.einsum("ij,ij->i", d, d)))]
-    area = np.cross(far, d)
-    return float(np.max(np.einsum("ij,ij->i", area, area))) > 1e-12 * spread**2
+    return bool(_spans_planes(position[None])[0])
+
+
+def _spans_planes(position: np.ndarray) -> np.ndarray:
+    """:func:`_spans_a_plane` of g point sets (g, m, 3) at once: (g,) bool."""
+    g, m = position.shape[:2]
+    if m < 3:
+        return np.zeros(g, dtype=bool)
+    d = position[:, 1:] - position[:, :1]
+    square = np.einsum("gij,gij->gi", d, d)
+    spread = square.max(axis=1)
+    far = d[np.arange(g), np.argmax(square, axis=1)][:, None]
+    area = np.stack([far[..., 1] * d[..., 2] - far[..., 2] * d[..., 1],
+                     far[..., 2] * d[..., 0] - far[..., 0] * d[..., 2],
+                     far[..., 0] * d[..., 1] - far[..., 1] * d[..., 0]], axis=-1)
+    return np.einsum("gij,gij->gi", area, area).max(axis=1) > 1e-12 * spread**2
 
 
 def balance_margin(cone: SupportCone, com: np.ndarray, force: np.ndarray, moment_rate: np.ndarray,
@@ -208,50 +312,59 @@ def balance_margin(cone: SupportCone, com: np.ndarray, force: np.ndarray, moment
     wrench; ``+weight`` caps an unbounded LP."""
     if cone.legs.size == 0:
         return -math.inf
-    return _margin_lp(cone, wrench_map(cone, com), np.concatenate([force, moment_rate]), weight, torque)[0]
+    rows = None if torque is None else (torque.rows[None], torque.offset[None])
+    g_map = _wrench_maps(cone.position[None], np.asarray(com, dtype=float)[None])
+    return float(_margin_lps([cone], g_map, np.concatenate([force, moment_rate])[None], weight, rows)[0][0])
 
 
 def _block_rows(rows: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """Per-foot rows (m, r, 3) as rows on the stacked forces (3m,), the active ones only."""
-    m = rows.shape[0]
-    full = rows[:, :, None, :] * np.eye(m)[:, None, :, None]  # (m, r, m, 3), foot i's rows on F_i
-    return full.reshape(m * rows.shape[1], 3 * m)[active.reshape(-1)]
+    """Per-foot rows (g, m, r, 3) of g knots as rows on the stacked forces (g, ·, 3m), the active
+    ones (``active`` (m, r), the same for all g) only."""
+    g, m, r = rows.shape[:3]
+    full = rows[:, :, :, None, :] * np.eye(m)[None, :, None, :, None]  # (g, m, r, m, 3), foot i's rows on F_i
+    return full.reshape(g, m * r, 3 * m)[:, active.reshape(-1)]
 
 
-def _margin_lp(cone: SupportCone, g_map: np.ndarray, wrench: np.ndarray, weight: float,
-               torque: TorqueFaces | None) -> tuple[float, np.ndarray, float]:
-    """(margin [N], d margin / d wrench (6,), the torque rows' total multiplier [-]: their share of
-    the margin's price, the face multipliers summing to 1) of one LP in x = [F / W; eps / W]
-    (``g_map`` the wrench map about the wrench's point); (-inf, 0, 0) if no forces produce
-    ``wrench`` within the limits."""
-    n_f = 3 * cone.legs.size
-    eq_f = np.vstack([g_map, _block_rows(cone.equality, cone.equality_active)])
-    faces = _block_rows(cone.faces, cone.faces_active)
-    lows = np.zeros(faces.shape[0])
+def _margin_lps(cones: list[SupportCone], g_map: np.ndarray, wrench: np.ndarray, weight: float,
+                torque: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per knot of g with the same support size, friction rows and torque rows: (margin [N], d margin /
+    d wrench (6,), the torque rows' total multiplier [-]: their share of the margin's price, the face
+    multipliers summing to 1) of one LP in x = [F / W; eps / W] (``g_map`` (g, 6, 3m) the wrench maps
+    about the wrenches' points, ``wrench`` (g, 6)); (-inf, 0, 0) where no forces produce the wrench
+    within the limits. ``torque``: the torque faces' rows (g, r, 3m) and offsets (g, r) [N]."""
+    g, n_f = len(cones), g_map.shape[2]
+    first = cones[0]
+    eq_f = np.concatenate([g_map, _block_rows(np.array([c.equality for c in cones]), first.equality_active)], axis=1)
+    faces = _block_rows(np.array([c.faces for c in cones]), first.faces_active)
+    lows = np.zeros((g, faces.shape[1]))
+    n_torque = 0
     if torque is not None:
-        faces = np.vstack([faces, torque.rows])
-        lows = np.concatenate([lows, torque.offset / weight])
-    n_eq, n_in = eq_f.shape[0], faces.shape[0]
-    a = np.zeros((n_eq + n_in + 1, n_f + 1))
-    a[:n_eq, :n_f] = eq_f
-    a[n_eq:n_eq + n_in, :n_f] = faces
-    a[n_eq:n_eq + n_in, -1] = -1.0  # faces @ F - eps >= low
-    a[-1, -1] = 1.0  # eps <= W caps an unbounded LP
-    b_eq = np.zeros(n_eq)
-    b_eq[:6] = wrench / weight
-    upper = np.concatenate([b_eq, np.full(n_in, _BIG), [1.0]])
-    lower = np.concatenate([b_eq, lows, [-_BIG]])
+        faces = np.concatenate([faces, torque[0]], axis=1)
+        lows = np.concatenate([lows, torque[1] / weight], axis=1)
+        n_torque = torque[0].shape[1]
+    n_eq, n_in = eq_f.shape[1], faces.shape[1]
+    a = np.zeros((g, n_eq + n_in + 1, n_f + 1))
+    a[:, :n_eq, :n_f] = eq_f
+    a[:, n_eq:n_eq + n_in, :n_f] = faces
+    a[:, n_eq:n_eq + n_in, -1] = -1.0  # faces @ F - eps >= low
+    a[:, -1, -1] = 1.0  # eps <= W caps an unbounded LP
+    b_eq = np.zeros((g, n_eq))
+    b_eq[:, :6] = wrench / weight
+    upper = np.concatenate([b_eq, np.full((g, n_in), _BIG), np.ones((g, 1))], axis=1)
+    lower = np.concatenate([b_eq, lows, np.full((g, 1), -_BIG)], axis=1)
     sense = np.zeros(n_eq + n_in + 1, dtype=np.int32)
     sense[:n_eq] = 5
     cost = np.zeros(n_f + 1)
     cost[-1] = -1.0
-    x, _, flag, info = daqp.solve(None, cost, a, upper, lower, sense)
-    if flag not in _DAQP_OPTIMAL:
-        return -math.inf, np.zeros(6), 0.0
-    lam = np.asarray(info["lam"], dtype=float)
-    n_torque = 0 if torque is None else torque.rows.shape[0]
-    price = float(np.sum(np.abs(lam[n_eq + n_in - n_torque:n_eq + n_in])))
-    return float(x[-1]) * weight, lam[:6].copy(), price
+    values, gradients, prices = np.full(g, -math.inf), np.zeros((g, 6)), np.zeros(g)
+    for i in range(g):
+        x, _, flag, info = daqp.solve(None, cost, a[i], upper[i], lower[i], sense)
+        if flag not in _DAQP_OPTIMAL:
+            continue
+        lam = np.asarray(info["lam"], dtype=float)
+        prices[i] = float(np.sum(np.abs(lam[n_eq + n_in - n_torque:n_eq + n_in])))
+        values[i], gradients[i] = float(x[-1]) * weight, lam[:6]
+    return values, gradients, prices
 
 
 def needed_friction(support: np.ndarray, foot_position_in_world: np.ndarray, terrain_rotation: np.ndarray,

@@ -39,8 +39,9 @@ from hexapod_pin.motion.balance_cone import (
     MarginModel,
     SupportCone,
     TorqueFaces,
+    TorqueModel,
     balance_margin,
-    margin_model,
+    margin_models,
     needed_friction,
     support_cone,
     torque_faces,
@@ -200,11 +201,10 @@ def _at_pads(cone: SupportCone, c: Centroidal, j: int) -> SupportCone:
 
 
 def _models(cones: list[SupportCone], c: Centroidal, weight: float, limits: np.ndarray | None) -> list[MarginModel]:
-    out = []
-    for j, cone in enumerate(cones):
-        here = _at_pads(cone, c, j)
-        out.append(margin_model(here, c.com[j], c.force[j], c.moment_rate[j], weight, _torque(here, c, j, limits)))
-    return out
+    """Every knot's :class:`MarginModel` (forces at the pads, torque faces with ``limits``), in one batch."""
+    here = [_at_pads(cone, c, j) for j, cone in enumerate(cones)]
+    torque = None if limits is None else TorqueModel(c.joint_bias, c.foot_jacobian, limits)
+    return margin_models(here, c.com, c.force, c.moment_rate, weight, torque)
 
 
 def plan_balanced_trunk(inputs: BalanceInputs, nominal: TrunkState, body: WholeBody,
