@@ -147,37 +147,51 @@ class WholeBody:
         zero elsewhere: it needs the mass matrix)."""
         ik = self.configurations if self._sample_ik is None else self._sample_ik
         q, v, a = ik(trunk, index)
-        model, data = self.robot.model, self._data
-        m, nj = len(index), model.nv - 6
-        com = np.zeros((m, 3))
-        rate = np.zeros((m, 6))
-        sens = np.zeros((m, 6, 2))
-        bias = np.zeros((m, nj))
-        jac = np.zeros((m, self.robot.n_legs, 6, nj))
-        torque_sensitivity = np.zeros((m, nj, 2))
-        for k in range(m):
-            bias[k] = pin.rnea(model, data, q[k], v[k], a[k])[6:]
-            dhg = pin.computeCentroidalMomentumTimeVariation(model, data, q[k], v[k], a[k])
-            rate[k] = dhg.vector
-            com[k] = data.com[0]
-            sens[k], joint_rates, jac[k] = self._sensitivity(q[k])
-            if torque_rate is not None and torque_rate[k]:
-                mass_matrix = pin.crba(model, data, q[k])  # the upper triangle
-                mass_matrix = np.triu(mass_matrix) + np.triu(mass_matrix, 1).T
-                torque_sensitivity[k] = (mass_matrix @ joint_rates)[6:]
+        pinned = self._pinocchio(q, v, a, torque_rate)
+        m = len(index)
+        rate = pinned.momentum_rate
+        sens, joint_rates = self._sensitivity(q, pinned)
+        torque_sensitivity = np.zeros((m, self.robot.model.nv - 6, 2))
+        rows = np.flatnonzero(pinned.has_mass_matrix)
+        if rows.size:
+            torque_sensitivity[rows] = (pinned.mass_matrix[rows] @ joint_rates[rows])[:, 6:]
         force = rate[:, :3] + self.mass * np.array([0.0, 0.0, GRAVITY])
-        arm = np.zeros((m, self.robot.n_legs, 3)) if self._pads is None else self._pad_arms(q, index)
+        arm = np.zeros((m, self.robot.n_legs, 3)) if self._pads is None else self._pad_arms(pinned.foot_axis, index)
+        jac = pinned.foot_jacobian[..., 6:]
         # the force point's Jacobian J_lin - skew(arm) J_ang = J_lin + J_ang x arm (column-wise)
         point_jac = jac[:, :, :3] + np.cross(jac[:, :, 3:], arm[:, :, :, None], axis=2)
-        return Centroidal(com, force, rate[:, 3:], sens, bias, point_jac, torque_sensitivity, arm)
+        return Centroidal(pinned.com, force, rate[:, 3:], sens, pinned.joint_bias, point_jac, torque_sensitivity, arm)
 
-    def _pad_arms(self, q: np.ndarray, index: np.ndarray) -> np.ndarray:
+    def _pinocchio(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, torque_rate: np.ndarray | None) -> _Pinned:
+        """Pinocchio's quantities at m configurations (one loop of Pinocchio calls, no algebra)."""
+        model, data = self.robot.model, self._data
+        m, nv, n = q.shape[0], model.nv, self.robot.n_legs
+        out = _Pinned(np.zeros((m, 3)), np.zeros((m, 6)), np.zeros((m, nv - 6)), np.zeros((m, 6, nv)),
+                      np.zeros((m, n, 6, nv)), np.zeros((m, 3, 3)), np.zeros((m, n, 3)), np.zeros((m, nv, nv)),
+                      np.zeros(m, dtype=bool) if torque_rate is None else np.asarray(torque_rate, dtype=bool))
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for k in range(m):
+            out.joint_bias[k] = pin.rnea(model, data, q[k], v[k], a[k])[6:]
+            out.momentum_rate[k] = pin.computeCentroidalMomentumTimeVariation(model, data, q[k], v[k], a[k]).vector
+            out.com[k] = data.com[0]
+            out.centroidal_map[k] = pin.computeCentroidalMap(model, data, q[k])
+            pin.computeJointJacobians(model, data, q[k])
+            out.base_rotation[k] = pin.Quaternion(q[k][3:7]).toRotationMatrix()
+            for leg, (fid, _) in enumerate(self._legs):
+                out.foot_jacobian[k, leg] = pin.getFrameJacobian(model, data, fid, world)
+                if self._pads is not None:
+                    out.foot_axis[k, leg] = pin.updateFramePlacement(model, data, fid).rotation[:, 2]
+            if out.has_mass_matrix[k]:
+                upper = pin.crba(model, data, q[k])  # the upper triangle
+                out.mass_matrix[k] = np.triu(upper) + np.triu(upper, 1).T
+        return out
+
+    def _pad_arms(self, axes: np.ndarray, index: np.ndarray) -> np.ndarray:
         """(m, n, 3) [m] in G0 from each support foot frame to its contact patch's centre (the
-        pipeline's patch-moment arm: pad tilt from the foot frame's z axis against the terrain,
-        penetration = the contact law's boundary depth)."""
+        pipeline's patch-moment arm: pad tilt from the foot frame's z axis ``axes`` (m, n, 3) against
+        the terrain, penetration = the contact law's boundary depth)."""
         assert self._pads is not None and self.robot.params is not None
         support, rotation = self._pads[0][index], self._pads[1][index]
-        axes = np.array([self.robot.foot_rotations(qk)[:, :, 2] for qk in q])
         params = self.robot.params
         delta, tilt = pad_tilt_from_foot_axis(axes[support], rotation[support])
         geometry = patch_geometry(np.full(delta.shape, params.contact.penetration_depth), delta, params.foot_pad)
@@ -186,37 +200,45 @@ class WholeBody:
         arm[support] = np.einsum("mij,mj->mi", rotation[support], centre)
         return arm
 
-    def _sensitivity(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """At ``q``: d h_G_dot / d(horizontal trunk acceleration) (6, 2) = Ag R with R = [E; -J_leg^-1 J_base E]
-        the generalised acceleration per unit of it (E the LOCAL base rows of a world-horizontal
-        acceleration; the feet do not move), R (nv, 2), and the foot frames' Jacobians on the joints
-        (n, 6, nj), LOCAL_WORLD_ALIGNED."""
-        model, data = self.robot.model, self._data
-        ag = pin.computeCentroidalMap(model, data, q)
-        pin.computeJointJacobians(model, data, q)
-        rot = pin.Quaternion(q[3:7]).toRotationMatrix()
-        base = np.zeros((6, 2))
-        base[:3] = rot.T[:, :2]
-        joint_rates = np.zeros((model.nv, 2))
-        joint_rates[:6] = base
-        n = self.robot.n_legs
-        feet = np.zeros((n, 6, model.nv - 6))
-        own, rhs = [], []
-        for leg, (fid, v_idx) in enumerate(self._legs):
-            full = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            feet[leg] = full[:, 6:]
-            jac = full[:3]
-            own.append(jac[:, v_idx])
-            rhs.append(jac[:, :6] @ base)
+    def _sensitivity(self, q: np.ndarray, pinned: _Pinned) -> tuple[np.ndarray, np.ndarray]:
+        """At m configurations: d h_G_dot / d(horizontal trunk acceleration) (m, 6, 2) = Ag R with
+        R = [E; -J_leg^-1 J_base E] the generalised acceleration per unit of it (E the LOCAL base rows
+        of a world-horizontal acceleration; the feet do not move), and R (m, nv, 2)."""
+        m, nv = q.shape[0], self.robot.model.nv
+        base = np.zeros((m, 6, 2))
+        base[:, :3] = np.swapaxes(pinned.base_rotation, 1, 2)[:, :, :2]
+        joint_rates = np.zeros((m, nv, 2))
+        joint_rates[:, :6] = base
+        linear = pinned.foot_jacobian[:, :, :3]  # (m, n, 3, nv)
+        own = [linear[:, leg][:, :, v_idx] for leg, (_, v_idx) in enumerate(self._legs)]
+        rhs = linear[..., :6] @ base[:, None]  # (m, n, 3, 2)
         if self._square_legs:  # one batched solve (3-DOF legs)
             try:
-                rates = np.linalg.solve(np.array(own), np.array(rhs))
+                rates = np.linalg.solve(np.stack(own, axis=1), rhs)
                 for leg, (_, v_idx) in enumerate(self._legs):
-                    joint_rates[v_idx] = -rates[leg]
-                return ag @ joint_rates, joint_rates, feet
+                    joint_rates[:, v_idx] = -rates[:, leg]
+                return pinned.centroidal_map @ joint_rates, joint_rates
             except np.linalg.LinAlgError:
-                pass  # a singular leg: least squares below
+                pass  # a singular leg somewhere: least squares below
         for leg, (_, v_idx) in enumerate(self._legs):
-            joint_rates[v_idx] = -np.linalg.lstsq(own[leg], rhs[leg], rcond=None)[0]
-        return ag @ joint_rates, joint_rates, feet
+            for k in range(m):
+                joint_rates[k, v_idx] = -np.linalg.lstsq(own[leg][k], rhs[k, leg], rcond=None)[0]
+        return pinned.centroidal_map @ joint_rates, joint_rates
 
+
+class _Pinned(NamedTuple):
+    """Pinocchio's quantities at m configurations: ``com`` (m, 3) [m], ``momentum_rate`` (m, 6) d h_G/dt,
+    ``joint_bias`` (m, nj) rnea's joint rows, ``centroidal_map`` (m, 6, nv) A_g, ``foot_jacobian``
+    (m, n, 6, nv) the foot frames' LOCAL_WORLD_ALIGNED Jacobians, ``base_rotation`` (m, 3, 3) A^{G0 B},
+    ``foot_axis`` (m, n, 3) the foot frames' z axes in G0 (robots with pads only), ``mass_matrix``
+    (m, nv, nv) where ``has_mass_matrix`` (m,)."""
+
+    com: np.ndarray
+    momentum_rate: np.ndarray
+    joint_bias: np.ndarray
+    centroidal_map: np.ndarray
+    foot_jacobian: np.ndarray
+    base_rotation: np.ndarray
+    foot_axis: np.ndarray
+    mass_matrix: np.ndarray
+    has_mass_matrix: np.ndarray
