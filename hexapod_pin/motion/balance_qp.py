@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import daqp
 import numpy as np
+import scipy.linalg
 
 from hexapod_pin.errors import SolverError
 from hexapod_pin.motion.balance_cone import MarginModel
@@ -106,19 +107,21 @@ class OffsetSolution(NamedTuple):
 
 def _integration(time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per axis, D and V at the knots as linear maps (K, K + 2) of ``u = [D_0, V_0, A_0 .. A_{K-1}]``
-    (exact integration of the piecewise-linear acceleration)."""
+    (exact integration of the piecewise-linear acceleration: ``V_{j+1} = V_j + dt (A_j + A_{j+1}) / 2``,
+    ``D_{j+1} = D_j + dt V_j + dt^2 (A_j / 3 + A_{j+1} / 6)``)."""
     k = time.size
-    d_map, v_map = np.zeros((k, k + 2)), np.zeros((k, k + 2))
-    d_map[0, 0] = v_map[0, 1] = 1.0
-    for j in range(k - 1):
-        dt = float(time[j + 1] - time[j])
-        d_map[j + 1] = d_map[j] + dt * v_map[j]
-        d_map[j + 1, 2 + j] += dt * dt / 3.0
-        d_map[j + 1, 3 + j] += dt * dt / 6.0
-        v_map[j + 1] = v_map[j]
-        v_map[j + 1, 2 + j] += dt / 2.0
-        v_map[j + 1, 3 + j] += dt / 2.0
-    return d_map, v_map
+    dt = np.diff(np.asarray(time, dtype=float))
+    j = np.arange(k - 1)
+    v_step = np.zeros((k, k + 2))
+    v_step[0, 1] = 1.0
+    v_step[j + 1, 2 + j] = v_step[j + 1, 3 + j] = dt / 2.0
+    v_map = np.cumsum(v_step, axis=0)
+    d_step = np.zeros((k, k + 2))
+    d_step[0, 0] = 1.0
+    d_step[1:] = dt[:, None] * v_map[:-1]
+    d_step[j + 1, 2 + j] += dt * dt / 3.0
+    d_step[j + 1, 3 + j] += dt * dt / 6.0
+    return np.cumsum(d_step, axis=0), v_map
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -142,55 +145,74 @@ class _Layout(NamedTuple):
         return 2 * (self.k + 2) + j
 
 
-def _knot_rows(j: int, lin: KnotLinearisation, lay: _Layout, d_map: np.ndarray,
-               mass: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Knot ``j``: line-support equalities (rows, rhs) and one margin row per cut (rows, lower bounds
-    before the target), on the wrench about the origin ``w_O(u)``, affine in ``u``."""
-    sens, c, f = lin.sensitivity[j], lin.com[j], lin.force[j]
-    shift = _skew(f) @ (sens[:3] / mass)  # F x (S_lin / M): its moment [N m] per m of offset
-    about_origin = sens[3:] + _skew(c) @ sens[:3]
-    w_u = np.zeros((6, lay.n))  # d w_O / d u
+def _wrench_rows(covector: np.ndarray, knot: np.ndarray, offset_gradient: np.ndarray, lin: KnotLinearisation,
+                 lay: _Layout, d_map: np.ndarray, mass: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows on ``u`` (c, n) and constants (c,) of ``covector_i . w_O(u) + g_i . D_{knot_i}(u)`` for c
+    covectors (c, 6) on the wrench about the origin at knots ``knot`` (c,), with the offset gradients
+    ``g`` (c, 2) [N/m]. ``w_O(u) = w_bar + W_u (u - u_bar)``: exactly affine in the knot's trunk
+    acceleration (``S``), to first order in its offset (the moment of F about the moved centre of mass,
+    ``-F x (S_lin / M) D``). The constants are ``covector . (w_bar - W_u u_bar)`` (the offset term
+    excluded)."""
+    sens, c, f = lin.sensitivity[knot], lin.com[knot], lin.force[knot]
+    lin_part, ang_part = covector[:, :3], covector[:, 3:]
+    # covector . [S_lin; S_ang + c x S_lin] per axis, and the offset's coefficient -tau . (F x S_lin / M) + g
+    at_knot = (np.einsum("ci,cix->cx", lin_part + np.cross(ang_part, c), sens[:, :3])
+               + np.einsum("ci,cix->cx", ang_part, sens[:, 3:]))
+    per_offset = offset_gradient - np.einsum("ci,cix->cx", np.cross(ang_part, f), sens[:, :3]) / mass
+    rows = np.zeros((covector.shape[0], lay.n))
     for x in range(2):
-        block = w_u[:, lay.axis(x)]
-        block[:3, 2 + j] = sens[:3, x]
-        block[3:, 2 + j] = about_origin[:, x]
-        block[3:] -= np.outer(shift[:, x], d_map[j])
+        block = rows[:, lay.axis(x)]
+        block += per_offset[:, x, None] * d_map[knot]
+        block[np.arange(knot.size), 2 + knot] += at_knot[:, x]
+    w_bar = np.concatenate([f, lin.moment_rate[knot] + np.cross(c, f)], axis=1)
     u_bar = np.concatenate([lin.u[0], lin.u[1], np.zeros(lay.n - 2 * (lay.k + 2))])
-    w_bar = np.concatenate([f, lin.moment_rate[j] + _skew(c) @ f])
-    w_const = w_bar - w_u @ u_bar  # w_O(u) = w_const + w_u u
-    left = lin.left[j]
-    rows, lows = [], []
-    for cut in lin.cuts[j]:
-        row = cut.gradient @ w_u
-        for x in range(2):  # + g_D . D_j(u), D_j = d_map[j] @ u_x
-            row[lay.axis(x)] += cut.offset_gradient[x] * d_map[j]
-        if lay.slacks:
-            row[lay.slack(j)] = 1.0
-        rows.append(row)
-        lows.append(-cut.value + float(cut.gradient @ (cut.wrench - w_const)) + float(cut.offset_gradient @ cut.offset))
-    return left.T @ w_u, -(left.T @ w_const), np.array(rows), np.array(lows)
+    offset_bar = np.stack([d_map[knot] @ lin.u[0], d_map[knot] @ lin.u[1]], axis=1)
+    return rows, (np.einsum("ci,ci->c", covector, w_bar) - rows @ u_bar
+                  + np.einsum("cx,cx->c", offset_gradient, offset_bar))
 
 
-def _cost(time: np.ndarray, lay: _Layout, d_map: np.ndarray, v_map: np.ndarray,
-          smoothing_time: float) -> tuple[np.ndarray, np.ndarray]:
+def _constraint_rows(lin: KnotLinearisation, lay: _Layout, d_map: np.ndarray,
+                     mass: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """All knots' line-support equalities (rows, rhs) and one margin row per cut (rows, lower bounds
+    before the target), on the wrench about the origin ``w_O(u)``, affine in ``u``."""
+    k = lay.k
+    eq_knot = np.concatenate([np.full(lin.left[j].shape[1], j, dtype=int) for j in range(k)] + [np.zeros(0, int)])
+    eq_cov = np.concatenate([lin.left[j].T for j in range(k)] + [np.zeros((0, 6))])
+    eq_rows, eq_const = _wrench_rows(eq_cov, eq_knot, np.zeros((eq_knot.size, 2)), lin, lay, d_map, mass)
+    cuts = [(j, cut) for j in range(k) for cut in lin.cuts[j]]
+    knot = np.array([j for j, _ in cuts], dtype=int)
+    gradient = np.array([cut.gradient for _, cut in cuts]).reshape(-1, 6)
+    offset_gradient = np.array([cut.offset_gradient for _, cut in cuts]).reshape(-1, 2)
+    rows, const = _wrench_rows(gradient, knot, offset_gradient, lin, lay, d_map, mass)
+    if lay.slacks:
+        rows[np.arange(knot.size), lay.slack(0) + knot] = 1.0
+    value = np.array([cut.value for _, cut in cuts])
+    at_cut = np.array([float(cut.gradient @ cut.wrench) + float(cut.offset_gradient @ cut.offset) for _, cut in cuts])
+    return eq_rows, -eq_const, rows, -value + at_cut.reshape(-1) - const
+
+
+class _Cost(NamedTuple):
+    """The objective ``x'Hx/2 + g'x`` with its block-diagonal Hessian: ``axis`` (K+2, K+2) per axis
+    (the same for x and y), ``slack`` (K,) the slacks' diagonal (empty without slacks), ``linear`` g (n,)."""
+
+    axis: np.ndarray
+    slack: np.ndarray
+    linear: np.ndarray
+
+
+def _cost(time: np.ndarray, lay: _Layout, d_map: np.ndarray, v_map: np.ndarray, smoothing_time: float) -> _Cost:
     """Hessian and linear cost of the module docstring's objective."""
     k = lay.k
     share = np.gradient(time) if k > 1 else np.ones(1)
     share = share / share.sum()
-    a_map = np.zeros((k, k + 2))
-    a_map[:, 2:] = np.eye(k)
     axis_h = 2.0 * (d_map.T @ (share[:, None] * d_map) / LENGTH_SCALE**2
-                    + 1e-3 * v_map.T @ (share[:, None] * v_map) / LENGTH_SCALE**2
-                    + a_map.T @ (share[:, None] * a_map) * (smoothing_time**2 / LENGTH_SCALE) ** 2)
-    h = np.zeros((lay.n, lay.n))
-    for x in range(2):
-        h[lay.axis(x), lay.axis(x)] += axis_h
+                    + 1e-3 * v_map.T @ (share[:, None] * v_map) / LENGTH_SCALE**2)
+    diagonal = np.arange(2, k + 2)  # the accelerations' own term, a_map^T diag(share) a_map
+    axis_h[diagonal, diagonal] += 2.0 * share * (smoothing_time**2 / LENGTH_SCALE) ** 2
     g = np.zeros(lay.n)
     if lay.slacks:
-        slacks = slice(lay.slack(0), lay.n)
-        h[slacks, slacks] += np.diag(np.full(k, 2.0 * _SLACK_COST))
-        g[slacks] = _SLACK_COST
-    return h, g
+        g[lay.slack(0):] = _SLACK_COST
+    return _Cost(axis_h, np.full(k if lay.slacks else 0, 2.0 * _SLACK_COST), g)
 
 
 def solve_offsets(time: np.ndarray, lin: KnotLinearisation, mass: float, margin: float,
@@ -224,24 +246,18 @@ def _solve(time: np.ndarray, lin: KnotLinearisation, lay: _Layout, d_map: np.nda
     """One DAQP solve of the QP in the layout ``lay``: (x, DAQP exit flag)."""
     k = lay.k
     weight = mass * 9.81
-    eq_rows, eq_rhs, in_rows, in_low = [], [], [], []
-    for j in range(k):
-        rows, rhs, cut_rows, lows = _knot_rows(j, lin, lay, d_map, mass)
-        eq_rows += list(rows / weight)
-        eq_rhs += list(rhs / weight)
-        in_rows += list(cut_rows / weight)
-        in_low += list((lows + margin) / weight)
-    # simple bounds on every unknown (DAQP takes them as the first entries of the bounds):
-    # per axis |A_j - A_bar_j| <= trust, |D_0 - D_bar_0| <= trust T^2, |V_0 - V_bar_0| <= trust T; s_j >= 0
+    eq_rows, eq_rhs, in_rows, in_low = _constraint_rows(lin, lay, d_map, mass)
+    eq_rows, eq_rhs, in_rows, in_low = eq_rows / weight, eq_rhs / weight, in_rows / weight, (in_low + margin) / weight
+    # bounds on every unknown: per axis |A_j - A_bar_j| <= trust, |D_0 - D_bar_0| <= trust T^2,
+    # |V_0 - V_bar_0| <= trust T; s_j >= 0
     box_low, box_up = np.full(lay.n, -_UNBOUNDED), np.full(lay.n, _UNBOUNDED)
     radius = np.concatenate([[trust * smoothing_time**2, trust * smoothing_time], np.full(k, trust)])
     for x in range(2):
-        cols = np.arange(lay.axis(x).start, lay.axis(x).stop)
-        box_low[cols] = lin.u[x] - radius
-        box_up[cols] = lin.u[x] + radius
+        box_low[lay.axis(x)] = lin.u[x] - radius
+        box_up[lay.axis(x)] = lin.u[x] + radius
     if lay.slacks:
         box_low[lay.slack(0):] = 0.0
-    in_up = [_UNBOUNDED] * len(in_rows)
+    in_up = np.full(in_rows.shape[0], _UNBOUNDED)
     if any(np.any(cut.offset_gradient) for cuts in lin.cuts for cut in cuts):
         # torque faces bind somewhere: their levers change with the offset itself, so bound the knots'
         # offset change too, |D_j - D_bar_j| <= trust T^2 (the acceleration box alone lets it grow as t^2)
@@ -249,13 +265,48 @@ def _solve(time: np.ndarray, lin: KnotLinearisation, lay: _Layout, d_map: np.nda
             rows = np.zeros((k, lay.n))
             rows[:, lay.axis(x)] = d_map
             centre = d_map @ lin.u[x]
-            in_rows += list(rows)
-            in_low += list(centre - trust * smoothing_time**2)
-            in_up += list(centre + trust * smoothing_time**2)
-    h, g = _cost(time, lay, d_map, v_map, smoothing_time)
-    a = np.vstack(eq_rows + in_rows) if eq_rows or in_rows else np.zeros((0, lay.n))
-    upper = np.concatenate([np.minimum(box_up, _UNBOUNDED), eq_rhs, in_up])
-    lower = np.concatenate([np.maximum(box_low, -_UNBOUNDED), eq_rhs, in_low])
-    sense = np.concatenate([np.zeros(lay.n), np.full(len(eq_rows), 5), np.zeros(len(in_rows))]).astype(np.int32)
-    x, _, flag, _ = daqp.solve(h, g, a, upper, lower, sense)
-    return np.asarray(x), int(flag)
+            in_rows = np.vstack([in_rows, rows])
+            in_low = np.concatenate([in_low, centre - trust * smoothing_time**2])
+            in_up = np.concatenate([in_up, centre + trust * smoothing_time**2])
+    cost = _cost(time, lay, d_map, v_map, smoothing_time)
+    rows = _Rows(np.vstack([eq_rows, in_rows]), np.concatenate([eq_rhs, in_low]), np.concatenate([eq_rhs, in_up]),
+                 np.concatenate([np.full(eq_rows.shape[0], 5), np.zeros(in_rows.shape[0])]).astype(np.int32))
+    return _solve_whitened(cost, lay, rows, np.maximum(box_low, -_UNBOUNDED), np.minimum(box_up, _UNBOUNDED))
+
+
+class _Rows(NamedTuple):
+    """General rows ``lower <= a x <= upper`` with DAQP's ``sense`` (5: equality, 0: inequality)."""
+
+    a: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    sense: np.ndarray
+
+
+def _solve_whitened(cost: _Cost, lay: _Layout, rows: _Rows, box_low: np.ndarray,
+                    box_up: np.ndarray) -> tuple[np.ndarray, int]:
+    """``min x'Hx/2 + g'x`` s.t. ``rows`` and ``box_low <= x <= box_up`` (DAQP), posed to DAQP in the
+    variables ``z = R x`` (``H = R'R``, Cholesky by LAPACK, block by block): the same QP with the
+    identity Hessian, so DAQP's own dense factorisation and ``A R^-1`` products (its setup, O(n^3))
+    are skipped; the bounds become the rows of ``R^-1`` of the unknowns they bound. Returns (x, DAQP
+    exit flag)."""
+    n, width = lay.n, lay.k + 2
+    axis_inv = scipy.linalg.solve_triangular(scipy.linalg.cholesky(cost.axis), np.eye(width))
+    slack_inv = 1.0 / np.sqrt(cost.slack)
+    r_inv = np.zeros((n, n))
+    a = np.zeros_like(rows.a)
+    for x in range(2):
+        cols = lay.axis(x)
+        r_inv[cols, cols] = axis_inv
+        a[:, cols] = rows.a[:, cols] @ axis_inv
+    if lay.slacks:
+        cols = np.arange(lay.slack(0), n)
+        r_inv[cols, cols] = slack_inv
+        a[:, cols] = rows.a[:, cols] * slack_inv
+    boxed = (box_low > -_UNBOUNDED) | (box_up < _UNBOUNDED)
+    upper = np.concatenate([box_up[boxed], rows.upper])
+    lower = np.concatenate([box_low[boxed], rows.lower])
+    sense = np.concatenate([np.zeros(int(boxed.sum()), dtype=np.int32), rows.sense])
+    f = r_inv.T @ cost.linear  # R^-T g
+    z, _, flag, _ = daqp.solve(np.eye(n), f, np.vstack([r_inv[boxed], a]), upper, lower, sense)
+    return r_inv @ np.asarray(z), int(flag)
