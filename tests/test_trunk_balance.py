@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 from functools import lru_cache
@@ -15,7 +16,7 @@ from hexapod_pin.errors import InfeasibleError, ParameterError
 from hexapod_pin.model import zoo
 from hexapod_pin.motion.balance_cone import balance_margin, margin_model, needed_friction, support_cone
 from hexapod_pin.motion.balance_qp import _integration
-from hexapod_pin.motion.trunk_balance import BalanceOptions, choose_knots, interpolate
+from hexapod_pin.motion.trunk_balance import BalanceInputs, BalanceOptions, choose_knots, interpolate
 from hexapod_pin.params import FrictionParams
 from hexapod_pin.pipeline import RunOutput, run
 from hexapod_pin.plan import build_plan
@@ -423,3 +424,111 @@ def test_torque_limits_shape_the_trunk(tmp_path: Path) -> None:
     res = out.results
     assert np.abs(res.joint_torque[~res.in_impact.any(axis=1)]).max() <= 3.0 * (1 + 1e-9)
     assert np.nanmin(out.plan.balance_margin) >= 0.0
+
+
+# --------------------------------------------------------------------------- recorded answers (speed-ups)
+REFERENCE = Path(__file__).resolve().parent / "data" / "balance_reference.npz"
+#: DAQP's primal feasibility tolerance (its default; the planner's margin LPs and trunk QP use it). Their
+#: rows are scaled by 1 / W, so a solution it accepts is defined to this fraction of the weight in the
+#: margins, and the trunk QP's unknowns to it in the QP's own units: offsets in l = LENGTH_SCALE (1 cm),
+#: velocities in l / T, accelerations in l / T^2 (T the smoothing time, 0.1 s).
+DAQP_PRIMAL_TOLERANCE = 1e-6
+
+#: case -> the scenario mapping (staircase: Case I with the paper's exact stance, its own h = 50 ms,
+#: forces at the pad centres; solo12: a trot with line supports; the payload case: Table I with the
+#: payload 4 cm off the centre line and 3 N m joints, where torque faces bind)
+REFERENCE_CASES = {
+    "paper_stance": {"scenario": "staircase", "time_step": 0.05, "pop_stance": True, "pad_contact": "centre"},
+    "solo12_trot": {"mapping": {"name": "solo12_trot", "time_step": 0.04, "n_cycles": 1,
+                                "robot": {"kind": "zoo", "name": "solo12"}, "gait": {"kind": "trot", "n_legs": 4},
+                                "motion": {"speed": 0.05, "stroke": 0.05}, "swing": {"height": 0.03}}},
+    "payload_torque": {"scenario": "flat_floor", "time_step": 0.08, "pad_contact": "centre", "n_cycles": 1,
+                       "with_payload": True, "torque_limit": 3.0,
+                       "robot_text": ("payload_offset = [0.0, 0.0, 0.065]", "payload_offset = [0.04, 0.0, 0.065]")},
+}
+
+
+def reference_mapping(case: dict, robot_dir: Path) -> dict:
+    """The scenario mapping of a :data:`REFERENCE_CASES` entry (a changed Table I file written under ``robot_dir``)."""
+    if "mapping" in case:
+        return copy.deepcopy(case["mapping"])
+    mapping = load_scenario(case["scenario"]).to_mapping()
+    mapping["time_step"] = case["time_step"]
+    mapping["motion"]["trunk_planner"] = "balance"
+    if case.get("pop_stance"):
+        mapping["footholds"].pop("stance_deg")
+    mapping["footholds"]["pad_contact"] = case["pad_contact"]
+    for key in ("n_cycles", "with_payload", "torque_limit"):
+        if key in case:
+            mapping[key] = case[key]
+    if "robot_text" in case:
+        old, new = case["robot_text"]
+        text = (LONG_HEXAPOD.parent / "hexapod.toml").read_text()
+        assert old in text
+        path = robot_dir / "hexapod_variant.toml"
+        path.write_text(text.replace(old, new))
+        mapping["robot_file"] = str(path)
+    return mapping
+
+
+def run_recorded_planner(module_of, robot, arrays: dict[str, np.ndarray], options=None):  # noqa: ANN001, ANN201
+    """``plan_balanced_trunk`` of the modules ``module_of(name)`` on the recorded ``arrays`` (``options``:
+    a :class:`BalanceOptions`, None: the defaults)."""
+    from hexapod_pin.params import FrictionParams
+    from hexapod_pin.trajectory import TrunkState
+
+    wholebody, trunk_balance = module_of("balance_wholebody"), module_of("trunk_balance")
+    friction = FrictionParams(*(float(x) for x in arrays["friction"]))
+    inputs = BalanceInputs(arrays["time"], arrays["support"], arrays["terrain_rotation"], arrays["slip_velocity"],
+                           friction, float(arrays["friction_factor"]), arrays["torque_limits"])
+    nominal = TrunkState(*(arrays[f"nominal_{name}"] for name in TrunkState._fields))
+    feet = wholebody.FootMotion(arrays["foot_position"], arrays["foot_velocity"], arrays["foot_acceleration"])
+    body = wholebody.WholeBody(robot, feet, arrays.get("q_start"), pads=(arrays["support"], arrays["terrain_rotation"]))
+    return trunk_balance.plan_balanced_trunk(inputs, nominal, body, options)
+
+
+def _recorded_run(key: str, tmp_path: Path, options: BalanceOptions | None = None):  # noqa: ANN202
+    """(this tree's planner on ``key``'s recorded inputs, the record, the robot's weight [N])."""
+    from hexapod_pin.motion import balance_wholebody, trunk_balance
+
+    record = np.load(REFERENCE)
+    scenario = scenario_from_mapping(reference_mapping(REFERENCE_CASES[key], tmp_path))
+    arrays = {name.split("/", 2)[2]: record[name] for name in record.files if name.startswith(f"{key}/in/")}
+    modules = {"balance_wholebody": balance_wholebody, "trunk_balance": trunk_balance}
+    robot = robot_for(scenario)
+    return run_recorded_planner(modules.__getitem__, robot, arrays, options), record, robot.weight
+
+
+def _recorded_deviation(result, record, key: str, weight: float) -> float:  # noqa: ANN001
+    """The largest deviation from the record, each quantity in units of its tolerance (<= 1: reproduced)."""
+    from hexapod_pin.motion.balance_qp import LENGTH_SCALE
+
+    period = BalanceOptions().smoothing_time
+    scale = {"position": LENGTH_SCALE, "velocity": LENGTH_SCALE / period, "acceleration": LENGTH_SCALE / period**2}
+    worst = [np.max(np.abs(getattr(result.trunk, name) - record[f"{key}/out/{name}"])) / (DAQP_PRIMAL_TOLERANCE * unit)
+             for name, unit in scale.items()]
+    margin, recorded = result.margin, record[f"{key}/out/margin"]
+    np.testing.assert_array_equal(np.isnan(margin), np.isnan(recorded))  # the same knots
+    known = ~np.isnan(margin)
+    worst.append(np.max(np.abs(margin[known] - recorded[known])) / (DAQP_PRIMAL_TOLERANCE * weight))
+    return float(max(worst))
+
+
+@pytest.mark.parametrize("key", list(REFERENCE_CASES))
+def test_planner_reproduces_its_recorded_trunks(key: str, tmp_path: Path) -> None:
+    """The planner on recorded inputs gives the trunk, margins and iteration count recorded with the
+    planner before this session's speed-ups (``tests/data/record_balance_reference.py``, revision in
+    the file), to the QP solver's tolerance (:data:`DAQP_PRIMAL_TOLERANCE` in the QP's units): the
+    batched LPs, the batched whole-body algebra and the whitened trunk QP solve the same problems.
+    Cases: the paper's stance (a line-free tripod walk, pads), a solo12 trot (line supports, the exact
+    line correction) and Table I with an off-centre payload and 3 N m joints (torque faces bind: offset
+    gradients, the offset trust rows, six re-linearisations with accepted and rejected steps)."""
+    result, record, weight = _recorded_run(key, tmp_path)
+    assert _recorded_deviation(result, record, key, weight) <= 1.0
+    assert result.iterations == int(record[f"{key}/out/iterations"])
+
+
+def test_recorded_trunk_check_can_fail(tmp_path: Path) -> None:
+    """Negative control: a 1 % higher margin target (a different problem) is caught by the same check."""
+    result, record, weight = _recorded_run("paper_stance", tmp_path, BalanceOptions(margin_ratio=0.202))
+    assert _recorded_deviation(result, record, "paper_stance", weight) > 1.0
