@@ -251,7 +251,7 @@ def _torque_groups(cones: list[SupportCone], idx: np.ndarray, torque: TorqueMode
     split: dict[bytes, list[int]] = {}
     for i, row in enumerate(keep):
         split.setdefault(row.tobytes(), []).append(i)
-    out = []
+    out: list[tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]] = []
     for members in split.values():
         sel = np.array(members)
         out.append((idx[sel], _torque_rows(per_joint[sel], torque.joint_bias[idx[sel]],

@@ -29,6 +29,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import daqp
+import eigenpy  # type: ignore[import-untyped]
 import numpy as np
 import scipy.linalg
 
@@ -269,9 +270,9 @@ def _solve(time: np.ndarray, lin: KnotLinearisation, lay: _Layout, d_map: np.nda
             in_low = np.concatenate([in_low, centre - trust * smoothing_time**2])
             in_up = np.concatenate([in_up, centre + trust * smoothing_time**2])
     cost = _cost(time, lay, d_map, v_map, smoothing_time)
-    rows = _Rows(np.vstack([eq_rows, in_rows]), np.concatenate([eq_rhs, in_low]), np.concatenate([eq_rhs, in_up]),
+    general = _Rows(np.vstack([eq_rows, in_rows]), np.concatenate([eq_rhs, in_low]), np.concatenate([eq_rhs, in_up]),
                  np.concatenate([np.full(eq_rows.shape[0], 5), np.zeros(in_rows.shape[0])]).astype(np.int32))
-    return _solve_whitened(cost, lay, rows, np.maximum(box_low, -_UNBOUNDED), np.minimum(box_up, _UNBOUNDED))
+    return _solve_whitened(cost, lay, general, np.maximum(box_low, -_UNBOUNDED), np.minimum(box_up, _UNBOUNDED))
 
 
 class _Rows(NamedTuple):
@@ -286,23 +287,27 @@ class _Rows(NamedTuple):
 def _solve_whitened(cost: _Cost, lay: _Layout, rows: _Rows, box_low: np.ndarray,
                     box_up: np.ndarray) -> tuple[np.ndarray, int]:
     """``min x'Hx/2 + g'x`` s.t. ``rows`` and ``box_low <= x <= box_up`` (DAQP), posed to DAQP in the
-    variables ``z = R x`` (``H = R'R``, Cholesky by LAPACK, block by block): the same QP with the
+    variables ``z = R x`` (``H = R'R``, Cholesky by Eigen, block by block): the same QP with the
     identity Hessian, so DAQP's own dense factorisation and ``A R^-1`` products (its setup, O(n^3))
     are skipped; the bounds become the rows of ``R^-1`` of the unknowns they bound. Returns (x, DAQP
     exit flag)."""
     n, width = lay.n, lay.k + 2
-    axis_inv = scipy.linalg.solve_triangular(scipy.linalg.cholesky(cost.axis), np.eye(width))
+    factor = eigenpy.LLT(cost.axis)  # Eigen's LLT: LAPACK's threaded potrf stalls on a loaded machine
+    if factor.info() != eigenpy.ComputationInfo.Success:
+        raise SolverError(f"the trunk-offset QP's Hessian ({width} x {width} per axis) is not positive definite")
+    upper_factor = factor.matrixU()
+    axis_inv = scipy.linalg.solve_triangular(upper_factor, np.eye(width))
     slack_inv = 1.0 / np.sqrt(cost.slack)
     r_inv = np.zeros((n, n))
     a = np.zeros_like(rows.a)
     for x in range(2):
         cols = lay.axis(x)
         r_inv[cols, cols] = axis_inv
-        a[:, cols] = rows.a[:, cols] @ axis_inv
+        a[:, cols] = scipy.linalg.solve_triangular(upper_factor, rows.a[:, cols].T, trans="T").T  # A R^-1
     if lay.slacks:
-        cols = np.arange(lay.slack(0), n)
-        r_inv[cols, cols] = slack_inv
-        a[:, cols] = rows.a[:, cols] * slack_inv
+        slacks = np.arange(lay.slack(0), n)
+        r_inv[slacks, slacks] = slack_inv
+        a[:, slacks] = rows.a[:, slacks] * slack_inv
     boxed = (box_low > -_UNBOUNDED) | (box_up < _UNBOUNDED)
     upper = np.concatenate([box_up[boxed], rows.upper])
     lower = np.concatenate([box_low[boxed], rows.lower])
