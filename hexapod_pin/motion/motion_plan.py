@@ -71,7 +71,9 @@ class MotionPlan:
         near_singular (N,n) bool; touchdowns: list of :class:`TouchdownEvent`;
         cycle_times (n_cycles,) [s]; scenario: the :class:`Scenario` used; balance_margin (N,)
         or None: the trunk planner's per-sample balance margin (units documented by the planner,
-        see :mod:`hexapod_pin.motion.trunk`), None when the planner computes none.
+        see :mod:`hexapod_pin.motion.trunk`), None when the planner computes none;
+        touchdown_states: the plan's stages at the distinct touchdown instants, off the grid
+        (:mod:`hexapod_pin.motion.touchdown_state`; not saved by :meth:`save`), or None.
     """
 
     time: np.ndarray
@@ -98,6 +100,7 @@ class MotionPlan:
     scenario: Scenario
     notes: dict[str, float] = field(default_factory=dict)
     balance_margin: np.ndarray | None = None
+    touchdown_states: MotionPlan | None = None
 
     @property
     def n_steps(self) -> int:
@@ -151,7 +154,8 @@ class MotionPlan:
             scenario = scenario_from_mapping(json.loads(str(data["scenario_json"])), check=False)
             notes = json.loads(str(data["notes_json"]))
             margin = np.array(data["balance_margin"]) if "balance_margin" in data.files else None
-        return cls(**values, touchdowns=touchdowns, scenario=scenario, notes=notes, balance_margin=margin)
+        return cls(**values, touchdowns=touchdowns, scenario=scenario, notes=notes, balance_margin=margin,
+                   touchdown_states=None)
 
 
 __all__ = ["MotionPlan", "TouchdownEvent"]
