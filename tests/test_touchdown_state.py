@@ -37,7 +37,8 @@ STATE_FIELDS = ("q", "v", "a", "trunk_position", "trunk_velocity", "foot_positio
 
 def _scenario(name: str, **values: object) -> Scenario:
     mapping = load_scenario(name).to_mapping()
-    mapping.update({"n_cycles": 1, **values})
+    for key, value in {"n_cycles": 1, **values}.items():
+        mapping[key] = {**mapping[key], **value} if isinstance(value, dict) else value  # tables: merged
     return scenario_from_mapping(mapping)
 
 
@@ -82,16 +83,23 @@ def test_quintic_hermite_reproduces_a_quintic() -> None:
     np.testing.assert_allclose(out, (p(t), v(t), a(t)), rtol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["staircase", "flat_floor"])
-@pytest.mark.parametrize("step", [0.05, 0.001])
+def _planner(name: str) -> dict[str, object]:
+    """Scenario values of a case label: ``"<scenario>"`` or ``"<scenario>+balance"`` (the balance planner)."""
+    return {"motion": {"trunk_planner": "balance"}} if name.endswith("+balance") else {}
+
+
+@pytest.mark.parametrize(("name", "step"), [("staircase", 0.05), ("staircase", 0.001), ("flat_floor", 0.05),
+                                            ("flat_floor", 0.001), ("staircase+balance", 0.05)])
 def test_state_on_a_grid_point_is_the_plan_sample(name: str, step: float) -> None:
     """(a) h chosen so that the first touchdown falls on the grid: its off-grid state is the plan's
-    sample there, every field, to rounding."""
-    probe = _scenario(name)
+    sample there, every field, to rounding (the balance planner's trunk included)."""
+    extra = _planner(name)
+    name = name.split("+")[0]
+    probe = _scenario(name, **extra)
     robot = robot_for(probe)
     t_td = build_plan(probe, robot).touchdowns[0].time  # the gait's instant, whatever the step
     h = t_td / round(t_td / step)
-    plan = build_plan(_scenario(name, time_step=h), robot)
+    plan = build_plan(_scenario(name, time_step=h, **extra), robot)
     k = int(np.argmin(np.abs(plan.time - t_td)))
     assert abs(plan.time[k] - t_td) < 1e-9 and plan.touchdowns[0].step == k
     assert plan.touchdown_states is not None
@@ -101,9 +109,9 @@ def test_state_on_a_grid_point_is_the_plan_sample(name: str, step: float) -> Non
                                    err_msg=field)
 
 
-@pytest.fixture(scope="module", params=["staircase", "flat_floor"])
+@pytest.fixture(scope="module", params=["staircase", "flat_floor", "staircase+balance"])
 def coarse(request: pytest.FixtureRequest) -> Stages:
-    scenario = _scenario(request.param)
+    scenario = _scenario(request.param.split("+")[0], **_planner(request.param))
     robot = robot_for(scenario)
     stages = _stages(scenario, robot)
     built = build_plan(scenario, robot)  # the stages above are build_plan's
@@ -137,6 +145,13 @@ def test_state_is_consistent_between_samples(coarse: Stages) -> None:
     dq = [np.abs(pin.difference(robot.model, near.q[i], plan.q[k])).max() for i in range(3)]
     assert dq[2] < 0.6 * dq[1] < 0.36 * dq[0]  # O(t_k - t): halving the gap halves the difference
     assert near.support[:, [e.leg - 1 for e in plan.touchdowns[:3]]].all()  # the landing feet stand
+    if coarse.trunk.state is not coarse.context.nominal:  # the balance planner: its offset between samples
+        offset = near.trunk_position - nominal_trunk(plan.scenario, coarse.context.pose, coarse.context.contacts,
+                                                     plan.time[k] - gaps)[0].position
+        grid = coarse.trunk.state.position - coarse.context.nominal.position
+        assert np.abs(grid[k - 1 : k + 1]).max() > 1e-4  # the planner moved the trunk here
+        lo, hi = np.minimum(grid[k - 1], grid[k]) - 1e-6, np.maximum(grid[k - 1], grid[k]) + 1e-6
+        assert np.all((offset >= lo) & (offset <= hi))  # between its neighbouring samples' offsets
 
 
 def test_states_converge_as_the_step_shrinks() -> None:

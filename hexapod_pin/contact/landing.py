@@ -49,6 +49,7 @@ _DENSE = np.array([
     [13.0 / 3.0 - 7.0 * _S6 / 3.0, -23.0 / 3.0 + 22.0 * _S6 / 3.0, 10.0 / 3.0 - 5.0 * _S6],
     [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0],
 ])
+_POWERS = np.arange(1.0, 4.0)  # the collocation polynomial's powers of s
 _NEWTON_MAX = 7
 _MIN_FACTOR, _MAX_FACTOR, _SAFETY = 0.2, 8.0, 0.9
 _MAX_STEPS = 10_000
@@ -138,7 +139,9 @@ class _Rhs:
 def _rms(values: np.ndarray) -> float:
     """The largest over events (leading axis) of the root mean square of the rest."""
     flat = values.reshape(values.shape[0], -1)
-    return math.sqrt(float(np.einsum("ij,ij->i", flat, flat).max()) / flat.shape[1])
+    if flat.shape[0] == 1:  # one event: a dot product (no reduction over events)
+        return math.sqrt(float(np.dot(flat[0], flat[0])) / flat.shape[1])
+    return math.sqrt(float((flat * flat).sum(axis=1).max()) / flat.shape[1])
 
 
 class _Newton(NamedTuple):
@@ -268,7 +271,7 @@ class _Steps:
         if not self.dense:
             return np.zeros((self.y.shape[0], 3, self.y.shape[1]))
         s = 1.0 + (h / (self.times[-1] - self.times[-2])) * _NODES
-        powers = np.stack([s, s * s, s * s * s], axis=1)  # (3 stages, 3 powers)
+        powers = s[:, None] ** _POWERS  # (3 stages, 3 powers): s, s^2, s^3
         return (self.states[-2] - self.y)[:, None, :] + powers @ self.dense[-1].transpose(0, 2, 1)
 
     def _stage_matrix_inverse(self, h: float) -> np.ndarray:
