@@ -78,7 +78,6 @@ class ImpactWindow(NamedTuple):
         final_speeds: (k,) normal speeds at the end of the integrated window [m/s] (~0: settled;
         None for a landing without an integrated impact).
         time: the touchdown instant [s] where the impact starts (NaN: at the plan sample ``step``).
-        landing: the integrated landing (None without one), read at other offsets by :func:`impact_forces`.
     """
 
     step: int
@@ -95,20 +94,6 @@ class ImpactWindow(NamedTuple):
     impulses: np.ndarray
     final_speeds: np.ndarray | None = None
     time: float = math.nan
-    landing: LandingSolution | None = None
-
-
-def impact_forces(window: ImpactWindow, offsets: np.ndarray) -> np.ndarray:
-    """f_imp = max(F - F_static, 0) (m, k) [N] of the window's feet at ``offsets`` (m,) [s] after its start
-    (zero outside the integrated window and for a landing without an integrated impact)."""
-    offsets = np.asarray(offsets, dtype=float)
-    out = np.zeros((offsets.size, len(window.legs)))
-    if window.landing is None:
-        return out
-    inside = (offsets >= 0.0) & (offsets <= window.landing.time[-1])
-    if inside.any():
-        out[inside] = np.maximum(window.landing.force_at(offsets[inside]) - window.static_loads, 0.0)
-    return out
 
 
 class _LockedRobot(NamedTuple):
@@ -331,7 +316,6 @@ def _window(prepared: _Prepared, resolved: ResolvedLanding) -> ImpactWindow:
         impulses=resolved.landing.excess_impulse,
         final_speeds=resolved.landing.penetration_rate[-1],
         time=prepared.landing.time,
-        landing=resolved.landing,
     )
 
 

@@ -12,7 +12,7 @@ map and friction regime, ProxSuite solves the torque-minimising QP
 is resolved from the robot at the touchdown instant (``plan.touchdown_states``, the QP solved
 there too) on a sub-grid of :data:`~hexapod_pin.impact.IMPACT_SAMPLES` extra samples starting at
 that instant, so the results' time axis is the plan's plus those, in time order (plan samples
-inside a window carry its impact too).
+inside a window keep the QP's answer alone).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from hexapod_pin.contact.patch import (
 )
 from hexapod_pin.dynamics import Dynamics
 from hexapod_pin.errors import InfeasibleError, ParameterError
-from hexapod_pin.impact import IMPACT_SAMPLES, ImpactWindow, Landing, impact_forces, touchdown_impacts
+from hexapod_pin.impact import IMPACT_SAMPLES, ImpactWindow, Landing, touchdown_impacts
 from hexapod_pin.kinematics import LegGeometry, tibia_axes
 from hexapod_pin.model.robot import LeggedRobot
 from hexapod_pin.params import RobotParams
@@ -289,15 +289,14 @@ class _Table:
         assert n_joints == self.torque.shape[1]
 
     def add_impact(self, window: ImpactWindow, rows: np.ndarray) -> None:
-        """Add an impact to its window's rows (f_imp on the sub-grid) and to the plan rows inside it
-        (f_imp at their times): the impact force along the normals, its torque response, in_impact."""
+        """Add an impact to its window's rows (f_imp on the sub-grid: the impact force along the normals,
+        its torque response) and mark the window's legs in_impact there and on the plan rows inside the
+        window, which keep the QP's answer alone (the plan samples are the distribution's: the MuJoCo
+        feed-forward and the comparison read them)."""
         legs = list(window.legs)
-        start = float(self.time[rows[0]])
-        inside = np.flatnonzero((self.time >= start) & (self.time <= float(self.time[rows[-1]])))
-        plan_rows = np.setdiff1d(inside, rows)
-        offsets = self.time[plan_rows] - start
-        for sub, f in [*zip(rows, window.forces), *zip(plan_rows, impact_forces(window, offsets))]:
-            self.in_impact[sub, legs] = True
+        inside = (self.time >= self.time[rows[0]]) & (self.time <= self.time[rows[-1]])
+        self.in_impact[np.ix_(np.flatnonzero(inside), np.asarray(legs, dtype=int))] = True
+        for sub, f in zip(rows, window.forces):
             self.impact[sub, legs] += f[:, None] * window.normals_in_world
             if window.torque_response.size:
                 self.torque[sub] += f @ window.torque_response

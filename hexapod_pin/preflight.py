@@ -1,7 +1,7 @@
 """Before a run: what it will cost, and whether the terrain is long enough for the walk.
 
 :func:`estimate` predicts, from the scenario alone (no planning), the number of plan samples and
-result rows (each touchdown adds ``IMPACT_SAMPLES - 1`` impact sub-samples), the peak memory and
+result rows (each touchdown instant adds ``IMPACT_SAMPLES`` impact sub-samples), the peak memory and
 the size of the output folder. The per-sample figures are counted from the arrays the plan and the
 results hold (8-byte floats), with the text and figure sizes measured on the built-in scenarios
 (results.csv about 9.5 bytes per column and row, results.npz about a fifth of that, the SVG
@@ -82,7 +82,7 @@ def estimate(scenario: Scenario, *, plots: bool = True) -> Estimate:
     n_joints = 3 * n_legs  # the hexapod and the zoo robots: three joints per leg
     samples = int(math.floor(scenario.walking_time / scenario.time_step)) + 2
     landings = _landings_per_cycle(scenario) * (scenario.n_cycles + 1)
-    rows = samples + (IMPACT_SAMPLES - 1) * landings
+    rows = samples + IMPACT_SAMPLES * landings
     nq, nv = n_joints + 7, n_joints + 6
     plan_floats = nq + 2 * nv + 30 + n_legs * (9 + 9 + 3 + 3 + 1) + n_legs * 9  # + the patch-moment maps
     row_floats = n_legs * (9 + 2) + 2 * n_joints + 6

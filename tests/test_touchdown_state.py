@@ -198,6 +198,17 @@ def test_impacts_do_not_depend_on_the_grid_phase(case1_runs: dict[float, object]
     first = coarse.impacts[0]
     rows = np.searchsorted(res.time, first.time + first.offsets, side="right") - 1
     assert res.in_impact[rows][:, list(first.legs)].all() and res.time[rows[0]] == first.time
+    # at h = 1 ms the first support sample lies inside its window: marked, with the QP's answer alone
+    # (the MuJoCo feed-forward and the comparison read the plan samples as the distribution's)
+    res_fine, inside = fine.results, 0
+    plan_rows = np.searchsorted(res_fine.time, fine.plan.time)
+    for w in fine.impacts:
+        k = plan_rows[w.step]
+        if res_fine.time[k] <= w.time + w.offsets[-1]:
+            inside += 1
+            assert res_fine.in_impact[k, list(w.legs)].all()
+            assert not np.any(res_fine.impact_force_in_world[k])
+    assert inside >= 1
     # negative control: the same landing (same speeds, loads, point feet) from the configuration of the
     # first support sample, the old start, against the touchdown state's
     out, k = coarse, first.step

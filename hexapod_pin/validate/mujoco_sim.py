@@ -123,8 +123,9 @@ class SimSettings:
 def plan_sample_rows(plan: MotionPlan, results: Any) -> np.ndarray:
     """Row of ``results`` holding each plan sample (N,): the first row at the sample's exact time.
 
-    ``results`` rows are the plan samples plus impact sub-samples at ``t + offset`` (not sorted in time
-    when an impact window outlasts a plan step); the touchdown row precedes its sub-grid.
+    ``results`` rows are the plan samples plus impact sub-samples at ``t_td + offset`` from each touchdown
+    instant, in time order (a plan sample before a sub-sample at the same time); plan samples keep the
+    QP's answer alone.
     """
     first: dict[float, int] = {}
     for r, t in enumerate(np.asarray(results.time, dtype=float).tolist()):
