@@ -66,9 +66,9 @@ def quintic_hermite(t0: float, t1: float, start: tuple[np.ndarray, ...], end: tu
     c = [p0, h * v0, 0.5 * h * h * a0, 10.0 * big_p - 4.0 * big_v + 0.5 * big_a,
          -15.0 * big_p + 7.0 * big_v - big_a, 6.0 * big_p - 3.0 * big_v + 0.5 * big_a]
     u = (t - t0) / h
-    pos = sum(ci * u**i for i, ci in enumerate(c))
-    vel = sum(i * ci * u ** (i - 1) for i, ci in enumerate(c) if i >= 1) / h
-    acc = sum(i * (i - 1) * ci * u ** (i - 2) for i, ci in enumerate(c) if i >= 2) / (h * h)
+    pos = c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5]))))  # Horner
+    vel = (c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5])))) / h
+    acc = (2.0 * c[2] + u * (6.0 * c[3] + u * (12.0 * c[4] + u * 20.0 * c[5]))) / (h * h)
     return pos, vel, acc
 
 
@@ -111,8 +111,9 @@ def _grid_phases(contacts: ContactSchedule, grid: np.ndarray, times: np.ndarray)
     """The sample at or after each time (k >= 1) and each leg's phase (:func:`_closed_phase`) at the
     times, at the samples k - 1 and at the samples k."""
     after = np.clip(np.searchsorted(grid, times - EPS), 1, grid.size - 1)
-    return (after, _closed_phase(contacts, times), _closed_phase(contacts, grid[after - 1]),
-            _closed_phase(contacts, grid[after]))
+    at, before_phase, after_phase = np.split(_closed_phase(contacts, np.concatenate(
+        [times, grid[after - 1], grid[after]])), 3)
+    return after, at, before_phase, after_phase
 
 
 def rim_feet_at(plan_feet: FootMotion, nominal: FootMotion, contacts: ContactSchedule, grid: np.ndarray,
