@@ -36,7 +36,7 @@ import scipy.linalg
 from hexapod_pin.errors import SolverError
 from hexapod_pin.motion.balance_cone import MarginModel
 
-__all__ = ["KnotLinearisation", "OffsetSolution", "solve_offsets"]
+__all__ = ["KnotLinearisation", "OffsetSolution", "cut_of", "cuts_of", "solve_offsets"]
 
 #: l [m]: a deviation of l costs as much as an offset acceleration of l / T^2.
 LENGTH_SCALE = 0.01
@@ -77,6 +77,27 @@ def cut_of(model: MarginModel, com: np.ndarray, force: np.ndarray, moment_rate: 
     wrench_o = np.concatenate([wrench_c[:3], wrench_c[3:] + _skew(com) @ wrench_c[:3]])
     return Cut(model.projected, to_origin(grad, com), wrench_o,
                np.zeros(2) if offset_gradient is None else offset_gradient, np.zeros(2) if offset is None else offset)
+
+
+def cuts_of(models: list[MarginModel], com: np.ndarray, force: np.ndarray, moment_rate: np.ndarray,
+            offset_gradient: np.ndarray, offset: np.ndarray) -> list[Cut]:
+    """:func:`cut_of` of K knots at once (knot j: ``models[j]``, ``com[j]``, ``force[j]``,
+    ``moment_rate[j]``, ``offset_gradient[j]``, ``offset[j]``)."""
+    out = []
+    plain = [j for j, m in enumerate(models) if m.left.shape[1] == 0]  # no unproducible part to remove
+    if plain:
+        idx = np.array(plain)
+        grad = np.array([models[j].gradient for j in plain])
+        wrench_o = np.concatenate([force[idx], moment_rate[idx] + np.cross(com[idx], force[idx])], axis=1)
+        grad_o = np.concatenate([grad[:, :3] + np.cross(com[idx], grad[:, 3:]), grad[:, 3:]], axis=1)
+    by_knot = {j: i for i, j in enumerate(plain)}
+    for j, model in enumerate(models):
+        if j in by_knot:
+            i = by_knot[j]
+            out.append(Cut(model.projected, grad_o[i], wrench_o[i], offset_gradient[j], offset[j]))
+        else:
+            out.append(cut_of(model, com[j], force[j], moment_rate[j], offset_gradient[j], offset[j]))
+    return out
 
 
 class KnotLinearisation(NamedTuple):

@@ -46,7 +46,7 @@ from hexapod_pin.motion.balance_cone import (
     support_cone,
     torque_faces,
 )
-from hexapod_pin.motion.balance_qp import Cut, KnotLinearisation, cut_of, solve_offsets, to_origin
+from hexapod_pin.motion.balance_qp import Cut, KnotLinearisation, cuts_of, solve_offsets, to_origin
 from hexapod_pin.motion.balance_wholebody import Centroidal, FootMotion, SampleIK, WholeBody, select, shifted
 from hexapod_pin.motion.ik import IKStage
 from hexapod_pin.motion.trunk import TrunkContext, TrunkMotion, register_trunk_planner
@@ -146,11 +146,11 @@ def line_support(support: np.ndarray, position: np.ndarray) -> np.ndarray:
     variance below 1e-12 of the larger)."""
     w = support.astype(float)
     count = w.sum(axis=1)
-    mean = np.einsum("nl,nli->ni", w, position[..., :2]) / np.maximum(count, 1.0)[:, None]
+    mean = (w[..., None] * position[..., :2]).sum(axis=1) / np.maximum(count, 1.0)[:, None]
     d = (position[..., :2] - mean[:, None]) * w[..., None]
-    cov = np.einsum("nli,nlj->nij", d, d)
-    eig = np.linalg.eigvalsh(cov)
-    return (count <= 2) | (eig[:, 0] <= 1e-12 * np.maximum(eig[:, 1], 1e-300))
+    xx, yy, xy = (d[..., 0] ** 2).sum(axis=1), (d[..., 1] ** 2).sum(axis=1), (d[..., 0] * d[..., 1]).sum(axis=1)
+    half, radius = 0.5 * (xx + yy), np.hypot(0.5 * (xx - yy), xy)  # the 2 x 2 covariance's eigenvalues half -+ radius
+    return (count <= 2) | (half - radius <= 1e-12 * np.maximum(half + radius, 1e-300))
 
 
 def interpolate(time: np.ndarray, knot_time: np.ndarray, d: np.ndarray, v: np.ndarray,
@@ -208,12 +208,15 @@ def _models(cones: list[SupportCone], c: Centroidal, weight: float, limits: np.n
 
 
 def plan_balanced_trunk(inputs: BalanceInputs, nominal: TrunkState, body: WholeBody,
-                        options: BalanceOptions | None = None) -> BalancedTrunk:
-    """The balance-aware trunk (module docstring) for the nominal ``nominal`` and the feet of ``body``."""
+                        options: BalanceOptions | None = None, knots: np.ndarray | None = None) -> BalancedTrunk:
+    """The balance-aware trunk (module docstring) for the nominal ``nominal`` and the feet of ``body``;
+    ``knots``: :func:`choose_knots` of the inputs with ``options.knot_spacing`` if already known (only
+    the knots' samples of ``inputs.terrain_rotation`` are read)."""
     options = BalanceOptions() if options is None else options
     time, n = inputs.time, int(inputs.time.size)
     weight = body.mass * GRAVITY
-    knots = choose_knots(time, inputs.support, body.feet.position, options.knot_spacing)
+    if knots is None:
+        knots = choose_knots(time, inputs.support, body.feet.position, options.knot_spacing)
     cones = _cones(inputs, body.feet.position, knots)
     eps = target_margin(inputs, weight, options)
     limits = inputs.torque_limits if options.torque_limits else None
@@ -230,9 +233,9 @@ def plan_balanced_trunk(inputs: BalanceInputs, nominal: TrunkState, body: WholeB
     while np.min(margin) < eps and iterations < options.max_iterations:
         iterations += 1
         lever = _offset_gradients(body, trunk, knots, cones, current, models, weight, limits)
-        for j, model in enumerate(models):
-            cuts[j].append(cut_of(model, current.com[j], current.force[j], current.moment_rate[j], lever[j],
-                                  offset[knots[j]]))
+        for j, cut in enumerate(cuts_of(models, current.com, current.force, current.moment_rate, lever,
+                                        offset[knots])):
+            cuts[j].append(cut)
         left = [to_origin(m.left, current.com[j]) for j, m in enumerate(models)]
         lin = KnotLinearisation(current.com, current.force, current.moment_rate, current.sensitivity, left, cuts,
                                 u)
@@ -405,14 +408,17 @@ def balance_trunk(context: TrunkContext, options: BalanceOptions | None = None) 
     [N] is returned at the knots, NaN elsewhere."""
     feet = context.feet
     robot = context.robot
+    spacing = (BalanceOptions() if options is None else options).knot_spacing
+    knots = choose_knots(context.time, feet.support, feet.position, spacing)
     ground = feet.position[..., :2] if feet.ground_xy is None else feet.ground_xy
-    rotation = context.terrain.rotation(ground)
+    rotation = np.full(feet.position.shape + (3,), np.nan)  # A^{G0 G}, at the knots (all the planner reads)
+    rotation[knots] = context.terrain.rotation(ground[knots])
     body = WholeBody(robot, FootMotion(feet.position, feet.velocity, feet.acceleration), context.pose.q_start,
                      ik=_context_ik(context), pads=(feet.support, rotation))
     inputs = BalanceInputs(context.time, feet.support, rotation, feet.slip_velocity,
                            robot.friction, context.scenario.qp.friction_factor,
                            np.asarray(robot.torque_limits, dtype=float))
-    result = plan_balanced_trunk(inputs, context.nominal, body, options)
+    result = plan_balanced_trunk(inputs, context.nominal, body, options, knots)
     _LOG.info("balance planner: %d knots, %d QP iterations, largest offset %.4g m, min margin %.4g N, "
               "line-support acceleration correction %.3g m/s^2", result.knots.size, result.iterations,
               float(np.max(np.abs(result.offset))), float(np.nanmin(result.margin)), result.acceleration_correction)
