@@ -135,25 +135,33 @@ def tibia_axes(geometry: LegGeometry, joint_angles: np.ndarray) -> np.ndarray:
 def tibia_axis_motion(geometry: LegGeometry, joint_angles: np.ndarray, joint_rates: np.ndarray,
                       joint_accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tibia directions (:func:`tibia_axes`) and their first and second time derivatives relative
-    to the trunk, in L0, (..., n, 3) each [-, 1/s, 1/s^2], from the joint motion (..., n, 3).
-
-    With ``psi = base_angle + theta`` and ``phi = s (beta2 + beta3)`` the axis is
-    ``a = (cos phi cos psi, cos phi sin psi, -sin phi)``; its derivatives follow by the chain rule
-    (``a_phiphi = -a``)."""
+    to the trunk, in L0, (..., n, 3) each [-, 1/s, 1/s^2], from the joint motion (..., n, 3)
+    (:func:`tibia_axis_components`)."""
     q, qd, qdd = (np.asarray(x, dtype=float) for x in (joint_angles, joint_rates, joint_accelerations))
     s = geometry.side_sign
     phi, phi_d, phi_dd = s * (q[..., 1] + q[..., 2]), s * (qd[..., 1] + qd[..., 2]), s * (qdd[..., 1] + qdd[..., 2])
-    psi, psi_d, psi_dd = geometry.base_angle + q[..., 0], qd[..., 0], qdd[..., 0]
-    cf, sf, cp, sp = np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi)
-    zero = np.zeros_like(phi)
-    a = np.stack([cf * cp, cf * sp, -sf], axis=-1)
-    a_psi = np.stack([-cf * sp, cf * cp, zero], axis=-1)
-    a_phi = np.stack([-sf * cp, -sf * sp, -cf], axis=-1)
-    a_psipsi = np.stack([-cf * cp, -cf * sp, zero], axis=-1)
-    a_psiphi = np.stack([sf * sp, -sf * cp, zero], axis=-1)
-    a_dot = psi_d[..., None] * a_psi + phi_d[..., None] * a_phi
-    a_ddot = (psi_dd[..., None] * a_psi + phi_dd[..., None] * a_phi + (psi_d * psi_d)[..., None] * a_psipsi
-              + (2.0 * psi_d * phi_d)[..., None] * a_psiphi - (phi_d * phi_d)[..., None] * a)
+    psi = geometry.base_angle + q[..., 0]
+    parts = tibia_axis_components(np.cos(phi), np.sin(phi), np.cos(psi), np.sin(psi), qd[..., 0], phi_d,
+                                  qdd[..., 0], phi_dd)
+    a, a_dot, a_ddot = (np.moveaxis(x, 0, -1) for x in parts)
+    return a, a_dot, a_ddot
+
+
+def tibia_axis_components(cf: np.ndarray, sf: np.ndarray, cp: np.ndarray, sp: np.ndarray, psi_d: np.ndarray,
+                          phi_d: np.ndarray, psi_dd: np.ndarray, phi_dd: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The tibia axis and its two time derivatives relative to the trunk, in L0, each (3, ...) (components
+    first), from ``cos``/``sin`` of ``phi`` (the tibia's downward elevation) and ``psi`` (the coxa
+    direction) and the angles' rates and accelerations: ``a = (cos phi cos psi, cos phi sin psi,
+    -sin phi)``, its derivatives by the chain rule (``a_phiphi = -a``)."""
+    zero = np.zeros_like(cf)
+    a = np.stack([cf * cp, cf * sp, -sf])
+    a_psi = np.stack([-cf * sp, cf * cp, zero])
+    a_phi = np.stack([-sf * cp, -sf * sp, -cf])
+    a_psipsi = np.stack([-cf * cp, -cf * sp, zero])
+    a_psiphi = np.stack([sf * sp, -sf * cp, zero])
+    a_dot = psi_d * a_psi + phi_d * a_phi
+    a_ddot = (psi_dd * a_psi + phi_dd * a_phi + (psi_d * psi_d) * a_psipsi
+              + (2.0 * psi_d * phi_d) * a_psiphi - (phi_d * phi_d) * a)
     return a, a_dot, a_ddot
 
 
@@ -221,33 +229,72 @@ def _warn_singular(near_singular: np.ndarray, phi3: np.ndarray, rho: np.ndarray,
         )
 
 
-def _joint_derivatives(geometry: LegGeometry, psi: np.ndarray, rho: np.ndarray, phi2: np.ndarray, phi3: np.ndarray,
-                      v_rel: np.ndarray, a_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Joint rates and accelerations (N, n, 3) from the relative foot motion, in closed form (see
-    the module docstring)."""
-    l2, l3, s = geometry.femur_length, geometry.tibia_length, geometry.side_sign
-    # cylindrical basis and the planar 2-link Jacobian J2 = d(rho, z)/d(phi2, phi3)
-    cp, sp = np.cos(psi), np.sin(psi)  # u = (cp, sp), u_perp = (-sp, cp) in L0's xy plane
-    s2, c2 = np.sin(phi2), np.cos(phi2)
-    s23, c23 = np.sin(phi2 + phi3), np.cos(phi2 + phi3)
+class LegJoints(NamedTuple):
+    """The closed-form IK of feet relative to their coxa mounts, by component (arrays of any one
+    shape), without an angle: the coxa direction ``(cos psi, sin psi)`` in L0, the distances ``rho``
+    (foot to coxa axis) and ``dist`` (femur joint to foot) [m], ``cos``/``sin`` of the planar angles
+    ``phi3`` (knee) and ``phi2`` (femur, downward) and of the tibia's elevation ``phi2 + phi3``, and the
+    rates [rad/s] and accelerations [rad/s^2] of ``theta``, ``phi2``, ``phi3``. The angles themselves:
+    ``psi = atan2(d_y, d_x)``, ``phi3 = arccos(c3)``, ``phi2 = atan2(-d_z, rho - l1) - atan2(l3 s3, l2 + l3 c3)``
+    (:func:`solve_legs`)."""
+
+    cos_psi: np.ndarray
+    sin_psi: np.ndarray
+    rho: np.ndarray
+    dist: np.ndarray
+    c3: np.ndarray
+    s3: np.ndarray
+    c2: np.ndarray
+    s2: np.ndarray
+    c23: np.ndarray
+    s23: np.ndarray
+    theta_dot: np.ndarray
+    phi2_dot: np.ndarray
+    phi3_dot: np.ndarray
+    theta_ddot: np.ndarray
+    phi2_ddot: np.ndarray
+    phi3_ddot: np.ndarray
+
+
+def leg_joints(geometry: LegGeometry, d: tuple[np.ndarray, ...], v_rel: tuple[np.ndarray, ...],
+               a_rel: tuple[np.ndarray, ...]) -> LegJoints:
+    """:class:`LegJoints` of the feet at ``d = foot - mount`` with the relative velocities and
+    accelerations ``v_rel``, ``a_rel``, all in L0, given by their (x, y, z) components. The knee's
+    cosine by the law of cosines (clipped to [-1, 1], the knee-above-foot branch ``s3 >= 0``), the
+    femur's by the difference of the foot's direction ``(rho - l1, -d_z) / dist`` and the knee
+    triangle's ``(l2 + l3 c3, l3 s3) / |.|``; no trigonometric function is evaluated."""
+    l1, l2, l3 = geometry.coxa_length, geometry.femur_length, geometry.tibia_length
+    rho = np.hypot(d[0], d[1])
+    safe_rho = np.where(rho < 1e-9, 1e-9, rho)
+    cp, sp = d[0] / safe_rho, d[1] / safe_rho  # u = (cp, sp), u_perp = (-sp, cp) in L0's xy plane
+    radial = rho - l1  # femur joint -> foot, along u
+    down = -d[2]  # femur joint -> foot, downward
+    dist = np.hypot(radial, down)
+    c3 = np.clip((dist**2 - l2**2 - l3**2) / (2.0 * l2 * l3), -1.0, 1.0)
+    s3 = np.sqrt(1.0 - c3 * c3)
+    kx, ky = l2 + l3 * c3, l3 * s3
+    k_inv = 1.0 / np.maximum(np.hypot(kx, ky), 1e-300)
+    f_inv = 1.0 / np.maximum(dist, 1e-300)
+    cos_a, sin_a, cos_b, sin_b = radial * f_inv, down * f_inv, kx * k_inv, ky * k_inv
+    c2, s2 = cos_a * cos_b + sin_a * sin_b, sin_a * cos_b - cos_a * sin_b
+    c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
+    # the planar 2-link Jacobian J2 = d(rho, z)/d(phi2, phi3)
     j11, j12 = -(l2 * s2 + l3 * s23), -l3 * s23
     j21, j22 = -(l2 * c2 + l3 * c23), -l3 * c23
     det = j11 * j22 - j12 * j21  # = -l2 l3 sin(phi3)
     safe_det = np.where(np.abs(det) < 1e-12, 1e-12, det)
-    safe_rho = np.where(rho < 1e-9, 1e-9, rho)
 
-    vx, vy, ax, ay = v_rel[..., 0], v_rel[..., 1], a_rel[..., 0], a_rel[..., 1]
+    vx, vy, ax, ay = v_rel[0], v_rel[1], a_rel[0], a_rel[1]
     rho_dot = vx * cp + vy * sp
     theta_dot = (vy * cp - vx * sp) / safe_rho
-    z_dot = v_rel[..., 2]
+    z_dot = v_rel[2]
     phi2_dot = (j22 * rho_dot - j12 * z_dot) / safe_det
     phi3_dot = (-j21 * rho_dot + j11 * z_dot) / safe_det
-    rates = np.stack([theta_dot, s * phi2_dot, s * phi3_dot], axis=-1)
 
     w23 = phi2_dot + phi3_dot
     rho_ddot = ax * cp + ay * sp + rho * (theta_dot * theta_dot)
     theta_ddot = (ay * cp - ax * sp - 2.0 * rho_dot * theta_dot) / safe_rho
-    z_ddot = a_rel[..., 2]
+    z_ddot = a_rel[2]
     # J2_dot phi_dot
     p22, w22 = phi2_dot * phi2_dot, w23 * w23
     b_rho = -(l2 * c2 * p22 + l3 * c23 * w22)
@@ -255,30 +302,27 @@ def _joint_derivatives(geometry: LegGeometry, psi: np.ndarray, rho: np.ndarray, 
     r1, r2 = rho_ddot - b_rho, z_ddot - b_z
     phi2_ddot = (j22 * r1 - j12 * r2) / safe_det
     phi3_ddot = (-j21 * r1 + j11 * r2) / safe_det
-    accelerations = np.stack([theta_ddot, s * phi2_ddot, s * phi3_ddot], axis=-1)
-    return rates, accelerations
+    return LegJoints(cp, sp, rho, dist, c3, s3, c2, s2, c23, s23, theta_dot, phi2_dot, phi3_dot,
+                     theta_ddot, phi2_ddot, phi3_ddot)
 
 
 def _solve_block(geometry: LegGeometry, p: np.ndarray, v_rel: np.ndarray, a_rel: np.ndarray) -> tuple[
         np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`solve_legs` on a block of samples without its checks: angles, rates, accelerations (m, n, 3),
-    near-singular flags, femur-joint-to-foot distances, coxa-axis distances rho and knee angles phi3 (m, n)."""
-    l1, l2, l3 = geometry.coxa_length, geometry.femur_length, geometry.tibia_length
-    s = geometry.side_sign
+    near-singular flags, femur-joint-to-foot distances, coxa-axis distances rho and knee angles phi3 (m, n)
+    (the rates and accelerations from the leg Jacobian in closed form, see the module docstring)."""
+    l2, l3, s = geometry.femur_length, geometry.tibia_length, geometry.side_sign
     d = p - geometry.mount_in_trunk
-    rho = np.hypot(d[..., 0], d[..., 1])
-    psi = np.arctan2(d[..., 1], d[..., 0])
-    theta = _wrap(psi - geometry.base_angle)
-    radial = rho - l1  # femur joint -> foot, along u
-    down = -d[..., 2]  # femur joint -> foot, downward
-    dist = np.hypot(radial, down)
-    cos3 = np.clip((dist**2 - l2**2 - l3**2) / (2.0 * l2 * l3), -1.0, 1.0)
-    phi3 = np.arccos(cos3)  # knee-above-foot branch: phi3 in [0, pi]
-    phi2 = np.arctan2(down, radial) - np.arctan2(l3 * np.sin(phi3), l2 + l3 * np.cos(phi3))
+    j = leg_joints(geometry, (d[..., 0], d[..., 1], d[..., 2]), (v_rel[..., 0], v_rel[..., 1], v_rel[..., 2]),
+                   (a_rel[..., 0], a_rel[..., 1], a_rel[..., 2]))
+    phi3 = np.arccos(j.c3)  # knee-above-foot branch: phi3 in [0, pi]
+    phi2 = np.arctan2(-d[..., 2], j.rho - geometry.coxa_length) - np.arctan2(l3 * j.s3, l2 + l3 * j.c3)
+    theta = _wrap(np.arctan2(d[..., 1], d[..., 0]) - geometry.base_angle)
     angles = np.stack([theta, s * phi2, s * phi3], axis=-1)
-    near_singular = (np.abs(np.sin(phi3)) < SINGULAR_KNEE_SIN) | (rho < SINGULAR_COXA_RADIUS)
-    rates, accelerations = _joint_derivatives(geometry, psi, rho, phi2, phi3, v_rel, a_rel)
-    return angles, rates, accelerations, near_singular, dist, rho, phi3
+    near_singular = (j.s3 < SINGULAR_KNEE_SIN) | (j.rho < SINGULAR_COXA_RADIUS)
+    rates = np.stack([j.theta_dot, s * j.phi2_dot, s * j.phi3_dot], axis=-1)
+    accelerations = np.stack([j.theta_ddot, s * j.phi2_ddot, s * j.phi3_ddot], axis=-1)
+    return angles, rates, accelerations, near_singular, j.dist, j.rho, phi3
 
 
 def solve_legs(
@@ -390,9 +434,12 @@ __all__ = [
     "LegGeometry",
     "LegSolution",
     "leg_forward_kinematics",
+    "LegJoints",
     "leg_jacobian",
+    "leg_joints",
     "relative_foot_motion",
     "solve_legs",
     "tibia_axes",
+    "tibia_axis_components",
     "tibia_axis_motion",
 ]

@@ -238,3 +238,97 @@ def test_anderson_acceleration_reaches_the_fixed_point_of_a_linear_contraction()
 
     plain, accelerated = steps_to_converge(0), steps_to_converge(3)
     assert accelerated < plain / 2, (accelerated, plain)
+
+
+def _captured_fixed_point(name: str, time_step: float | None = None) -> tuple:
+    """The arguments of the plan's ``support_pad_centres`` call (scenario ``name``, pad-rim contact)."""
+    import hexapod_pin.motion.pad_contact as pad_contact
+
+    captured: list[tuple] = []
+    original = pad_contact.support_pad_centres
+
+    def spy(*args):  # noqa: ANN002, ANN202
+        captured.append(args)
+        return original(*args)
+
+    scenario = _rim(load_scenario(name))
+    if time_step is not None:
+        scenario = dataclasses.replace(scenario, time_step=time_step)
+    pad_contact.support_pad_centres = spy
+    try:
+        build_plan(scenario, robot_for(scenario))
+    finally:
+        pad_contact.support_pad_centres = original
+    assert len(captured) == 1
+    return captured[0]
+
+
+@pytest.mark.parametrize("name", ["staircase", "flat_floor"])
+def test_support_entry_fixed_point_equals_the_whole_array_iteration(name: str) -> None:
+    """The support-entry iteration (hexapod_pin.motion.rim_fixed_point) against the whole-array one it
+    replaced (tests/pad_contact_reference.py): G, G', G'' and H, H', H'' on every entry. Both stop when an
+    iterate changes by less than the tolerances tau = (1e-12 m, 1e-10 m/s, 1e-8 m/s^2); with the plain
+    map's contraction rho <= 0.5 (the iteration without acceleration converges in 29 steps from 1 cm to
+    1e-12 m: rho = 0.45), each result is within tau rho / (1 - rho) <= tau of the fixed point, so the two
+    agree to 2 tau."""
+    from pad_contact_reference import support_pad_centres as reference
+
+    from hexapod_pin.motion.pad_contact import support_pad_centres
+    from hexapod_pin.motion.rim_fixed_point import TOLERANCE
+
+    args = _captured_fixed_point(name)
+    new, old = support_pad_centres(*args), reference(*args)
+    feet = args[4]
+    for level, tol in enumerate(TOLERANCE):
+        np.testing.assert_allclose(new[0][level], old[0][level], rtol=0, atol=2 * tol)
+        np.testing.assert_allclose(new[1][level], old[1][level], rtol=0, atol=2 * tol)
+    np.testing.assert_array_equal(new[2][0], old[2][0])
+    # swing entries are the nominal feet; support entries moved by the rim offset (the test is not trivial)
+    swing = ~feet.support
+    np.testing.assert_array_equal(new[0][0][swing], feet.position[swing])
+    assert np.abs(new[0][0] - feet.position)[feet.support].max() > 1e-3
+
+
+def test_rim_plan_equals_the_whole_array_iteration_plan() -> None:
+    """Case I at h = 20 ms: the plan built with the support-entry fixed point and with the whole-array
+    reference agree, feet to 2 tau (test above; the swings are re-planned linearly from the support's
+    end states) and joints to first order in the legs' IK: q = IK(p), J q' = p', J q'' = p'' - J' q' (J the
+    3x3 leg Jacobian, sigma_min its smallest singular value over the plan, |dJ| <= l |dq| with l the leg's
+    length), so |dq| <= |dp| / sigma_min, |dq'| <= (|dp'| + l |q'| |dq|) / sigma_min and |dq''| <=
+    (|dp''| + l (|q''| |dq| + 2 |q'| |dq'| + |q'|^2 |dq|)) / sigma_min, with |dp| <= sqrt(3) 2 tau."""
+    from pad_contact_reference import support_pad_centres as reference
+
+    import hexapod_pin.motion.pad_contact as pad_contact
+    from hexapod_pin.kinematics import leg_jacobian
+    from hexapod_pin.motion.rim_fixed_point import TOLERANCE
+
+    scenario = dataclasses.replace(_rim(load_scenario("staircase")), time_step=0.02)
+    robot = robot_for(scenario)
+    new = build_plan(scenario, robot)
+    original = pad_contact.support_pad_centres
+    pad_contact.support_pad_centres = reference
+    try:
+        old = build_plan(scenario, robot)
+    finally:
+        pad_contact.support_pad_centres = original
+    tol_p, tol_v, tol_a = (2 * t for t in TOLERANCE)
+    np.testing.assert_allclose(new.foot_position, old.foot_position, rtol=0, atol=tol_p)
+    np.testing.assert_allclose(new.foot_velocity, old.foot_velocity, rtol=0, atol=tol_v)
+    np.testing.assert_allclose(new.foot_acceleration, old.foot_acceleration, rtol=0, atol=tol_a)
+    from hexapod_pin.motion.pose import robot_stances
+
+    geometry = robot_stances(scenario, robot)[0]
+    assert geometry is not None
+    joints = np.stack([new.q[:, robot.leg_q_indices[i]] for i in range(robot.n_legs)], axis=1)
+    sigma = float(np.linalg.svd(leg_jacobian(geometry, joints), compute_uv=False).min())
+    rates = np.abs(new.v[:, 6:]).max()
+    accelerations = np.abs(new.a[:, 6:]).max()
+    reach = geometry.coxa_length + geometry.max_reach
+    root3 = np.sqrt(3.0)
+    d_q = root3 * tol_p / sigma
+    d_v = (root3 * tol_v + reach * rates * d_q) / sigma
+    d_a = (root3 * tol_a + reach * (accelerations * d_q + 2 * rates * d_v + rates**2 * d_q)) / sigma
+    np.testing.assert_allclose(new.q[:, 7:], old.q[:, 7:], rtol=0, atol=d_q)
+    np.testing.assert_allclose(new.v[:, 6:], old.v[:, 6:], rtol=0, atol=d_v)
+    np.testing.assert_allclose(new.a[:, 6:], old.a[:, 6:], rtol=0, atol=d_a)
+    np.testing.assert_array_equal(new.q[:, :7], old.q[:, :7])
