@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """build_plan before / after the plan-stage redesign, in the same process: Case I (staircase) at
 h = 0.05 s and h = 1 ms, Case II (flat floor) and a numeric-IK robot (solo12), medians of repeated
-builds after a warm-up, per plan and per sample.
+builds after a warm-up, per plan and per sample; and the pad-rim fixed point (issue 17) before / after.
 
     python benchmarks/bench_plan.py [--quick] [--save out.json] [--compare old.json] [--repeat N]
 
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
-from _common import finish, machine_info, parser, print_machine, print_table, stats
+from _common import ROOT, finish, machine_info, parser, print_machine, print_table, stats
 from scipy.spatial.transform import Rotation
 
 from hexapod_pin.errors import ParameterError
@@ -537,6 +537,58 @@ def stage_times(scenario: Scenario, robot: LeggedRobot, repeat: int) -> dict[str
     return {key: float(np.median([r[key] for r in runs])) for key in totals}
 
 
+def _rim_arguments(scenario: Scenario, robot: LeggedRobot) -> tuple:
+    """The arguments of the plan's one ``support_pad_centres`` call (the pad-rim fixed point)."""
+    import hexapod_pin.motion.pad_contact as pad_contact
+
+    captured: list[tuple] = []
+    original = pad_contact.support_pad_centres
+
+    def spy(*args):
+        captured.append(args)
+        return original(*args)
+
+    pad_contact.support_pad_centres = spy
+    try:
+        build_plan(scenario, robot)
+    finally:
+        pad_contact.support_pad_centres = original
+    return captured[0]
+
+
+def rim_fixed_point_rows(repeat: int) -> tuple[list[dict], dict]:
+    """The pad-rim fixed point, Case I at h = 0.05 s and 1 ms: the whole-array iteration it replaced
+    (tests/pad_contact_reference.py) against the library's support-entry one, CPU time in one process
+    (alternating, medians), and their max |G difference| per level in units of the tolerances."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from pad_contact_reference import support_pad_centres as reference
+
+    from hexapod_pin.motion.pad_contact import support_pad_centres
+    from hexapod_pin.motion.rim_fixed_point import TOLERANCE
+
+    rows, results = [], {}
+    for label, h in (("Case I, h = 0.05 s", 0.05), ("Case I, h = 1 ms", 1e-3)):
+        scenario = dataclasses.replace(load_scenario("staircase"), time_step=h)
+        args = _rim_arguments(scenario, _robot(scenario))
+        n_rep = max(2, repeat // 5) if h < 0.01 else repeat
+        old_times, new_times = [], []
+        for _ in range(n_rep):
+            t0 = time.process_time()
+            old = reference(*args)
+            t1 = time.process_time()
+            new = support_pad_centres(*args)
+            new_times.append(time.process_time() - t1)
+            old_times.append(t1 - t0)
+        diff = max(float(np.max(np.abs(a - b))) / tol for a, b, tol in zip(new[0], old[0], TOLERANCE))
+        before, after = float(np.median(old_times)), float(np.median(new_times))
+        rows.append({"case": label, "before": before * 1e3, "after": after * 1e3, "ratio": before / after,
+                     "diff": diff})
+        results[f"rim fixed point, {label}"] = {"before_cpu_s": before, "after_cpu_s": after, "diff_in_tol": diff}
+    return rows, results
+
+
 def main() -> int:
     args = parser(__doc__.splitlines()[0]).parse_args()
     repeat = args.repeat or (3 if args.quick else 15)
@@ -586,6 +638,12 @@ def main() -> int:
         [("impl", "implementation", ""), ("median", "median [us]", "{:.1f}"), ("ratio", "before/after", "{:.1f}"),
          ("diff", "max |t diff| [s]", "{:.1e}")])
     results["real_time_1000"] = {"before": t_old, "after": t_new}
+    rim_rows, rim_results = rim_fixed_point_rows(repeat)
+    print_table("pad-rim fixed point (support_pad_centres), process CPU [ms], medians", rim_rows,
+                [("case", "case", ""), ("before", "whole arrays (before) [ms]", "{:.1f}"),
+                 ("after", "support entries (after) [ms]", "{:.1f}"), ("ratio", "before/after", "{:.1f}"),
+                 ("diff", "max |G diff| / tolerance", "{:.1e}")])
+    results.update(rim_results)
     finish(args, "bench_plan", info, {k: v for k, v in results.items()})
     return 0
 

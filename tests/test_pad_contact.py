@@ -263,20 +263,21 @@ def _captured_fixed_point(name: str, time_step: float | None = None) -> tuple:
     return captured[0]
 
 
-@pytest.mark.parametrize("name", ["staircase", "flat_floor"])
-def test_support_entry_fixed_point_equals_the_whole_array_iteration(name: str) -> None:
+@pytest.mark.parametrize(("name", "time_step"), [("staircase", None), ("flat_floor", None), ("staircase", 2.5e-3)])
+def test_support_entry_fixed_point_equals_the_whole_array_iteration(name: str, time_step: float | None) -> None:
     """The support-entry iteration (hexapod_pin.motion.rim_fixed_point) against the whole-array one it
     replaced (tests/pad_contact_reference.py): G, G', G'' and H, H', H'' on every entry. Both stop when an
     iterate changes by less than the tolerances tau = (1e-12 m, 1e-10 m/s, 1e-8 m/s^2); with the plain
     map's contraction rho <= 0.5 (the iteration without acceleration converges in 29 steps from 1 cm to
     1e-12 m: rho = 0.45), each result is within tau rho / (1 - rho) <= tau of the fixed point, so the two
-    agree to 2 tau."""
+    agree to 2 tau. At h = 2.5 ms the support-entry iteration starts from the fixed point on a 10 ms
+    grid (nested iteration), the reference from the contact points."""
     from pad_contact_reference import support_pad_centres as reference
 
     from hexapod_pin.motion.pad_contact import support_pad_centres
     from hexapod_pin.motion.rim_fixed_point import TOLERANCE
 
-    args = _captured_fixed_point(name)
+    args = _captured_fixed_point(name, time_step)
     new, old = support_pad_centres(*args), reference(*args)
     feet = args[4]
     for level, tol in enumerate(TOLERANCE):
@@ -332,3 +333,33 @@ def test_rim_plan_equals_the_whole_array_iteration_plan() -> None:
     np.testing.assert_allclose(new.v[:, 6:], old.v[:, 6:], rtol=0, atol=d_v)
     np.testing.assert_allclose(new.a[:, 6:], old.a[:, 6:], rtol=0, atol=d_a)
     np.testing.assert_array_equal(new.q[:, :7], old.q[:, :7])
+
+
+def test_coarse_entries_and_their_interpolation_are_exact_on_cubics() -> None:
+    """The nested iteration's coarse grid keeps every run's first and last entry (touchdown lead and
+    Hermite steps on the coarse times), and its interpolation reproduces G cubic in time exactly (G
+    from G, G' and G' from G', G'' by cubic Hermite; G'' the derivative of the latter)."""
+    from hexapod_pin.motion.rim_fixed_point import coarse_entries, interpolated, support_entries
+
+    time = np.arange(0.0, 1.0 + 1e-9, 0.01)
+    support = np.zeros((time.size, 2), dtype=bool)
+    support[3:47, 0], support[60:101, 0], support[10:90, 1] = True, True, True
+    entries = support_entries(support, time, {(0, 60): 0.595})
+    coarse, index = coarse_entries(entries, time, 4)
+    runs = np.unique(entries.first)
+    assert set(runs) <= set(index) and set(np.flatnonzero(entries.step == 0.0)) <= set(index)
+    np.testing.assert_array_equal(coarse.lead[coarse.first], entries.lead[entries.first][index][coarse.first])
+    t_c = time[coarse.sample]
+    for j in range(coarse.size - 1):
+        if coarse.first[j + 1] == coarse.first[j]:
+            assert coarse.step[j] == pytest.approx(t_c[j + 1] - t_c[j], abs=1e-15)
+    rng = np.random.default_rng(5)
+    c = rng.normal(size=(4, 3, 1))  # G(t) = c0 + c1 t + c2 t^2 + c3 t^3 per component
+
+    def motion(t: np.ndarray) -> np.ndarray:
+        return np.stack([c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3, c[1] + 2 * c[2] * t + 3 * c[3] * t**2,
+                         2 * c[2] + 6 * c[3] * t])
+
+    fine = motion(time[entries.sample])
+    out = interpolated(motion(t_c), index, entries, time)
+    np.testing.assert_allclose(out, fine, rtol=0, atol=1e-12)

@@ -27,14 +27,15 @@ import numpy as np
 from hexapod_pin.errors import KinematicsError
 from hexapod_pin.kinematics import LegGeometry, _check_reach, leg_joints, tibia_axis_components
 from hexapod_pin.motion.anderson import Anderson
-from hexapod_pin.terrain import Terrain
+from hexapod_pin.terrain import PlaneTerrain, StaircaseTerrain, Terrain
 from hexapod_pin.trajectory import TrunkState
 
 TOLERANCE = (1e-12, 1e-10, 1e-8)  # [m, m/s, m/s^2] fixed-point convergence of G, G', G''
 MAX_ITERATIONS = 100
 ANDERSON_DEPTH = 3  # residuals kept by the fixed point's Anderson acceleration
 _HESSIAN_STEP = 1e-5  # [m] central differences of the terrain gradient
-_BLOCK = 2048  # support entries per block of the elementwise map (its temporaries stay in the cache)
+_BLOCK = 4096  # support entries per block of the elementwise map (its temporaries stay in the cache)
+_COARSE_STEP = 0.01  # [s] the grid of the nested iteration's coarse fixed point (:func:`_coarse_start`)
 
 
 def dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -91,6 +92,9 @@ def surface_motion(terrain: Terrain, xy: np.ndarray, vxy: np.ndarray, axy: np.nd
     grad = terrain.gradient(xy)
     z = terrain.height(xy) - depth / terrain.normal(xy)[..., 2]
     zd = (grad * vxy).sum(axis=-1)
+    if isinstance(terrain, (PlaneTerrain, StaircaseTerrain)):  # piecewise planar: the Hessian is zero
+        return (np.concatenate([xy, z[..., None]], -1), np.concatenate([vxy, zd[..., None]], -1),
+                np.concatenate([axy, (grad * axy).sum(axis=-1)[..., None]], -1))
     d = _HESSIAN_STEP
     gx = (terrain.gradient(xy + [d, 0.0]) - terrain.gradient(xy - [d, 0.0])) / (2.0 * d)
     gy = (terrain.gradient(xy + [0.0, d]) - terrain.gradient(xy - [0.0, d])) / (2.0 * d)
@@ -276,16 +280,65 @@ def _image(problem: RimProblem, c: _Constants, nominal: np.ndarray, g: np.ndarra
     return h + offsets, h
 
 
+def coarse_entries(entries: SupportEntries, time: np.ndarray, every: int) -> tuple[SupportEntries, np.ndarray]:
+    """Every ``every``-th entry of each support run and the run's last (E_c,), with their indices among
+    ``entries``: the same runs, touchdowns and Hermite rule on a coarser grid."""
+    offset = np.arange(entries.size) - entries.first
+    index = np.flatnonzero((offset % every == 0) | (entries.step == 0.0))
+    t = time[entries.sample[index]]
+    same_run = entries.first[index[1:]] == entries.first[index[:-1]]
+    step = np.zeros(index.size)
+    step[:-1] = np.where(same_run, np.diff(t), 0.0)
+    first = np.searchsorted(index, entries.first[index])
+    return SupportEntries(entries.sample[index], entries.leg[index], step, first, entries.lead[index]), index
+
+
+def interpolated(coarse: np.ndarray, index: np.ndarray, entries: SupportEntries, time: np.ndarray) -> np.ndarray:
+    """Pad centres (3, 3, E) on all ``entries`` from their values on the coarse entries ``index``
+    (:func:`coarse_entries`): cubic Hermite interpolation of G from (G, G') and of G' from (G', G'')
+    between consecutive coarse entries of a run, G'' the derivative of the latter."""
+    left = np.clip(np.searchsorted(index, np.arange(entries.size), side="right") - 1, 0, index.size - 1)
+    right = np.minimum(left + 1, index.size - 1)
+    t0, t1 = time[entries.sample[index[left]]], time[entries.sample[index[right]]]
+    span = np.where(index[left] == np.arange(entries.size), 0.0, t1 - t0)  # 0 on the coarse entries
+    s = np.divide(time[entries.sample] - t0, span, out=np.zeros(entries.size), where=span > 0.0)
+    s2, s3 = s * s, s * s * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2
+    p0, p1 = coarse[..., left], coarse[..., right]
+    out = np.empty((3, 3, entries.size))
+    out[0] = h00 * p0[0] + span * h10 * p0[1] + h01 * p1[0] + span * h11 * p1[1]
+    out[1] = h00 * p0[1] + span * h10 * p0[2] + h01 * p1[1] + span * h11 * p1[2]
+    safe = np.where(span > 0.0, span, 1.0)
+    d00, d10, d11 = (6 * s2 - 6 * s) / safe, 3 * s2 - 4 * s + 1, 3 * s2 - 2 * s
+    out[2] = d00 * (p0[1] - p1[1]) + d10 * p0[2] + d11 * p1[2]
+    return out
+
+
+def _coarse_start(problem: RimProblem, start: np.ndarray) -> np.ndarray:
+    """The start interpolated from the fixed point on every ``_COARSE_STEP`` of the runs (nested
+    iteration: the coarse grid's fixed point differs from the fine one by the Hermite rule's error,
+    O(h^4) over a run, so the fine iteration starts that close), or ``start`` on coarse grids."""
+    entries = problem.entries
+    steps = entries.step[entries.step > 0.0]
+    every = int(_COARSE_STEP / float(np.median(steps))) if steps.size else 1
+    if every < 2 or entries.size <= _BLOCK:
+        return start
+    coarse, index = coarse_entries(entries, problem.time, every)
+    centres, _ = solve_pad_centres(problem._replace(entries=coarse), start[..., index])
+    return interpolated(centres, index, entries, problem.time)
+
+
 def solve_pad_centres(problem: RimProblem, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The pad centres G, G', G'' (3 levels, 3, E) on the support entries, iterated from ``start``
-    (3, 3, E), and the contact points H, H', H'' there; KinematicsError if the iteration does not
-    converge in :data:`MAX_ITERATIONS` (or an iterate leaves the legs' reach)."""
+    (3, 3, E) (on fine grids, from the coarse grid's fixed point, :func:`_coarse_start`), and the contact
+    points H, H', H'' there; KinematicsError if the iteration does not converge in :data:`MAX_ITERATIONS`
+    (or an iterate leaves the legs' reach)."""
     entries = problem.entries
+    g = _coarse_start(problem, start)
     c = _constants(problem.geometry, problem.trunk, entries, problem.normal)
     nominal = np.stack([np.ascontiguousarray(x[entries.sample, entries.leg].T) for x in problem.feet])
     scale = np.array(TOLERANCE)[:, None, None]
     accelerate = Anderson(ANDERSON_DEPTH)
-    g = start.copy()
     change = [math.inf] * 3
     for _ in range(MAX_ITERATIONS):
         image, h = _image(problem, c, nominal, g)
