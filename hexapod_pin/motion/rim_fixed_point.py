@@ -40,12 +40,12 @@ _COARSE_STEP = 0.01  # [s] the grid of the nested iteration's coarse fixed point
 
 def dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``x . y`` of vectors held by components, (3, ...) -> (...)."""
-    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+    return np.einsum("i...,i...->...", x, y)
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a x b`` of vectors held by components, (3, ...)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
     np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
     np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
@@ -198,17 +198,11 @@ def _constants(geometry: LegGeometry, trunk: TrunkState, entries: SupportEntries
                       vectors(normal[k, leg]))
 
 
-class _BlockMap(NamedTuple):
-    """The map's per-entry part on a block: the rim offsets o, o', o'' (3, 3, m), the rolling velocity
-    r and its rate (2, 3, m) and the femur-joint-to-foot distances (m,)."""
-
-    offsets: np.ndarray
-    rolling: np.ndarray
-    dist: np.ndarray
-
-
-def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarray) -> _BlockMap:
-    """The per-entry part of the map at the pad centres ``g`` (3 levels, 3, m) [m, m/s, m/s^2]: the
+def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarray, offsets: np.ndarray,
+               rolling: np.ndarray) -> np.ndarray:
+    """The per-entry part of the map at the pad centres ``g`` (3 levels, 3, m) [m, m/s, m/s^2], written
+    to ``offsets`` (the rim offsets o, o', o'', (3, 3, m)) and ``rolling`` (the rolling velocity r and
+    its rate, (2, 3, m)); returns the femur-joint-to-foot distances (m,) [m]. The
     foot motion relative to the trunk in L0 (:func:`~hexapod_pin.kinematics.relative_foot_motion`),
     the leg IK (:func:`~hexapod_pin.kinematics.leg_joints`), the tibia axis and angular velocity in
     G0, the rim offsets and the rolling velocity (:func:`~hexapod_pin.motion.pad_contact.rolling_velocity`)."""
@@ -227,15 +221,17 @@ def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarra
     b = _rotate(rot, axis_d_l)
     ad = b + cross3(w_t, a)
     add = _rotate(rot, axis_dd_l) + cross3(w_t, b) + cross3(wd_t, a) + cross3(w_t, ad)
-    o, od, odd = rim_offset_components(a, ad, add, c.normal, radius)
+    o, od, odd = offsets[0], offsets[1], offsets[2]
+    o[...], od[...], odd[...] = rim_offset_components(a, ad, add, c.normal, radius)
     # the tibia's angular velocity: psi' e_z + phi' u_perp (u_perp = (-sin psi, cos psi, 0)) plus the trunk's
     cp, sp = j.cos_psi, j.sin_psi
     w_rel = _rotate(rot, np.stack([-phi_d * sp, phi_d * cp, psi_d]))
     wd_rel_l = np.stack([-phi_dd * sp - phi_d * psi_d * cp, phi_dd * cp - phi_d * psi_d * sp, psi_dd])
     w = w_t + w_rel
     wd = wd_t + _rotate(rot, wd_rel_l) + cross3(w_t, w_rel)
-    rolling = np.stack([cross3(w, o) - od, cross3(wd, o) + cross3(w, od) - odd])
-    return _BlockMap(np.stack([o, od, odd]), rolling, j.dist)
+    np.subtract(cross3(w, o), od, out=rolling[0])
+    np.subtract(cross3(wd, o) + cross3(w, od), odd, out=rolling[1])
+    return j.dist
 
 
 def _check_reach_of(geometry: LegGeometry, entries: SupportEntries, dist: np.ndarray, shape: tuple[int, int],
@@ -271,8 +267,8 @@ def _image(problem: RimProblem, c: _Constants, nominal: np.ndarray, g: np.ndarra
     dist = np.empty(entries.size)
     for start in range(0, entries.size, _BLOCK):
         part = slice(start, start + _BLOCK)
-        offsets[..., part], rolling[..., part], dist[part] = _block_map(problem.geometry, problem.radius,
-                                                                          c.block(part), g[..., part])
+        dist[part] = _block_map(problem.geometry, problem.radius, c.block(part), g[..., part], offsets[..., part],
+                                rolling[..., part])
     _check_reach_of(problem.geometry, entries, dist, problem.normal.shape[:2], problem.time)
     rolled = hermite_rolled(rolling[0], rolling[1], entries)
     xy, vxy, axy = ((base[:2] + change[:2]).T for base, change in zip(nominal, (rolled, rolling[0], rolling[1])))
