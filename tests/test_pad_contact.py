@@ -363,3 +363,16 @@ def test_coarse_entries_and_their_interpolation_are_exact_on_cubics() -> None:
     fine = motion(time[entries.sample])
     out = interpolated(motion(t_c), index, entries, time)
     np.testing.assert_allclose(out, fine, rtol=0, atol=1e-12)
+
+
+def test_anderson_pseudo_solve_is_the_pseudo_inverse() -> None:
+    """The Anderson fit's small solve equals numpy's pseudo-inverse (hermitian) on full-rank and
+    rank-deficient Gram matrices (independent: SVD)."""
+    from hexapod_pin.motion.anderson import _pseudo_solve
+
+    rng = np.random.default_rng(11)
+    for m, rank in ((1, 1), (3, 3), (3, 2)):
+        a = rng.normal(size=(m, rank)) @ rng.normal(size=(rank, 7))
+        gram, rhs = a @ a.T, rng.normal(size=m)
+        np.testing.assert_allclose(_pseudo_solve(gram, rhs), np.linalg.pinv(gram, rcond=1e-12) @ rhs,
+                                   rtol=1e-10, atol=1e-12)

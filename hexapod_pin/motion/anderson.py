@@ -10,6 +10,16 @@ def _dot(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.einsum("i,i->", x, y))
 
 
+def _pseudo_solve(gram: np.ndarray, rhs: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """``pinv(gram) rhs`` for a small symmetric ``gram`` by its eigendecomposition, the eigenvalues
+    below ``rcond`` times the largest (in magnitude) dropped, as ``np.linalg.pinv(..., hermitian=True)``
+    does (without its general-purpose overhead, ~10x the eigendecomposition's on 3 x 3)."""
+    w, v = np.linalg.eigh(gram)
+    size = np.abs(w)
+    keep = size > rcond * size.max(initial=0.0)
+    return v[:, keep] @ ((v[:, keep].T @ rhs) / w[keep])
+
+
 class Anderson:
     """Anderson acceleration (type II, Walker & Ni 2011) of a fixed-point iteration x = F(x): given the
     iterate x_k and its image F(x_k), the next iterate F(x_k) - dG gamma, with gamma the least-squares
@@ -41,7 +51,7 @@ class Anderson:
         # the small normal equations of the least-squares fit (m x m), pseudo-inverted; the products
         # by einsum, which keeps to one thread (the BLAS products' threads cost more than they gain here)
         gram = np.array([[_dot(d_f[i], d_f[j]) for j in range(m)] for i in range(m)])
-        gamma = np.linalg.pinv(gram, rcond=1e-12, hermitian=True) @ np.array([_dot(d, residual) for d in d_f])
+        gamma = _pseudo_solve(gram, np.array([_dot(d, residual) for d in d_f]))
         out = image.copy()
         for weight, d in zip(gamma, d_g):
             out -= weight * d
