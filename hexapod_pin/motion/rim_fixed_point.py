@@ -208,9 +208,10 @@ def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarra
     G0, the rim offsets and the rolling velocity (:func:`~hexapod_pin.motion.pad_contact.rolling_velocity`)."""
     rot, w_l, wd_l = c.rotation, c.omega_local, c.omega_dot_local
     p_l = _rotate_back(rot, g[0] - c.position)
-    v_l = _rotate_back(rot, g[1] - c.velocity) - cross3(w_l, p_l)
-    a_l = (_rotate_back(rot, g[2] - c.acceleration) - cross3(w_l, cross3(w_l, p_l)) - 2.0 * cross3(w_l, v_l)
-           - cross3(wd_l, p_l))
+    w_p = cross3(w_l, p_l)
+    v_l = _rotate_back(rot, g[1] - c.velocity) - w_p
+    # - w x (w x p) - 2 w x v - w' x p
+    a_l = _rotate_back(rot, g[2] - c.acceleration) - cross3(w_l, w_p + 2.0 * v_l) - cross3(wd_l, p_l)
     j = leg_joints(geometry, p_l - c.mount, v_l, a_l)
     psi_d, psi_dd = j.theta_dot, j.theta_ddot
     phi_d, phi_dd = j.phi2_dot + j.phi3_dot, j.phi2_ddot + j.phi3_ddot
@@ -220,7 +221,7 @@ def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarra
     a = _rotate(rot, axis_l)
     b = _rotate(rot, axis_d_l)
     ad = b + cross3(w_t, a)
-    add = _rotate(rot, axis_dd_l) + cross3(w_t, b) + cross3(wd_t, a) + cross3(w_t, ad)
+    add = _rotate(rot, axis_dd_l) + cross3(w_t, b + ad) + cross3(wd_t, a)
     o, od, odd = offsets[0], offsets[1], offsets[2]
     o[...], od[...], odd[...] = rim_offset_components(a, ad, add, c.normal, radius)
     # the tibia's angular velocity: psi' e_z + phi' u_perp (u_perp = (-sin psi, cos psi, 0)) plus the trunk's
