@@ -270,7 +270,7 @@ def test_support_entry_fixed_point_equals_the_whole_array_iteration(name: str, t
     iterate changes by less than the tolerances tau = (1e-12 m, 1e-10 m/s, 1e-8 m/s^2); with the plain
     map's contraction rho <= 0.5 (the iteration without acceleration converges in 29 steps from 1 cm to
     1e-12 m: rho = 0.45), each result is within tau rho / (1 - rho) <= tau of the fixed point, so the two
-    agree to 2 tau. At h = 2.5 ms the support-entry iteration starts from the fixed point on a 10 ms
+    agree to 2 tau. At h = 2.5 ms the support-entry iteration starts from the fixed point on a 20 ms
     grid (nested iteration), the reference from the contact points."""
     from pad_contact_reference import support_pad_centres as reference
 
@@ -335,10 +335,11 @@ def test_rim_plan_equals_the_whole_array_iteration_plan() -> None:
     np.testing.assert_array_equal(new.q[:, :7], old.q[:, :7])
 
 
-def test_coarse_entries_and_their_interpolation_are_exact_on_cubics() -> None:
+def test_coarse_entries_and_their_interpolation_are_exact_on_quintics() -> None:
     """The nested iteration's coarse grid keeps every run's first and last entry (touchdown lead and
-    Hermite steps on the coarse times), and its interpolation reproduces G cubic in time exactly (G
-    from G, G' and G' from G', G'' by cubic Hermite; G'' the derivative of the latter)."""
+    Hermite steps on the coarse times), and its interpolation reproduces G quintic in time exactly
+    (the quintic Hermite interpolant of G, G', G'' at both ends and its derivatives). Negative control:
+    a sextic c6 t^6 is off by c6 (t - t0)^3 (t - t1)^3, |c6| span^6 / 64 at a segment's midpoint."""
     from hexapod_pin.motion.rim_fixed_point import coarse_entries, interpolated, support_entries
 
     time = np.arange(0.0, 1.0 + 1e-9, 0.01)
@@ -354,15 +355,20 @@ def test_coarse_entries_and_their_interpolation_are_exact_on_cubics() -> None:
         if coarse.first[j + 1] == coarse.first[j]:
             assert coarse.step[j] == pytest.approx(t_c[j + 1] - t_c[j], abs=1e-15)
     rng = np.random.default_rng(5)
-    c = rng.normal(size=(4, 3, 1))  # G(t) = c0 + c1 t + c2 t^2 + c3 t^3 per component
 
-    def motion(t: np.ndarray) -> np.ndarray:
-        return np.stack([c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3, c[1] + 2 * c[2] * t + 3 * c[3] * t**2,
-                         2 * c[2] + 6 * c[3] * t])
+    def motion(c: np.ndarray, t: np.ndarray) -> np.ndarray:  # G = sum c_i t^i, G', G''
+        powers = np.arange(c.shape[0])[:, None, None]
+        base = np.maximum(powers - 1, 0)
+        return np.stack([(c * t**powers).sum(0), (powers * c * t**base).sum(0),
+                         (powers * (powers - 1) * c * t ** np.maximum(powers - 2, 0)).sum(0)])
 
-    fine = motion(time[entries.sample])
-    out = interpolated(motion(t_c), index, entries, time)
-    np.testing.assert_allclose(out, fine, rtol=0, atol=1e-12)
+    quintic = rng.normal(size=(6, 3, 1))
+    fine = motion(quintic, time[entries.sample])
+    np.testing.assert_allclose(interpolated(motion(quintic, t_c), index, entries, time), fine, rtol=0, atol=1e-11)
+    sextic = np.concatenate([quintic, rng.normal(size=(1, 3, 1))])
+    off = interpolated(motion(sextic, t_c), index, entries, time) - motion(sextic, time[entries.sample])
+    expected = np.abs(sextic[6, :, 0]) * 0.04**6 / 64
+    np.testing.assert_allclose(np.abs(off[0]).max(axis=1), expected, rtol=0, atol=1e-14)  # roundoff of O(1) values
 
 
 def test_anderson_pseudo_solve_is_the_pseudo_inverse() -> None:

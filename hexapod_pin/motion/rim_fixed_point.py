@@ -35,7 +35,7 @@ MAX_ITERATIONS = 100
 ANDERSON_DEPTH = 3  # residuals kept by the fixed point's Anderson acceleration
 _HESSIAN_STEP = 1e-5  # [m] central differences of the terrain gradient
 _BLOCK = 4096  # support entries per block of the elementwise map (its temporaries stay in the cache)
-_COARSE_STEP = 0.01  # [s] the grid of the nested iteration's coarse fixed point (:func:`_coarse_start`)
+_COARSE_STEP = 0.02  # [s] the grid of the nested iteration's coarse fixed point (:func:`_coarse_start`)
 
 
 def dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -292,29 +292,36 @@ def coarse_entries(entries: SupportEntries, time: np.ndarray, every: int) -> tup
 
 def interpolated(coarse: np.ndarray, index: np.ndarray, entries: SupportEntries, time: np.ndarray) -> np.ndarray:
     """Pad centres (3, 3, E) on all ``entries`` from their values on the coarse entries ``index``
-    (:func:`coarse_entries`): cubic Hermite interpolation of G from (G, G') and of G' from (G', G'')
-    between consecutive coarse entries of a run, G'' the derivative of the latter."""
-    left = np.clip(np.searchsorted(index, np.arange(entries.size), side="right") - 1, 0, index.size - 1)
+    (:func:`coarse_entries`): between consecutive coarse entries of a run, the quintic Hermite
+    interpolant of (G, G', G'') at both ends and its two derivatives (error O(span^6 G^(6)))."""
+    size = entries.size
+    left = np.clip(np.searchsorted(index, np.arange(size), side="right") - 1, 0, index.size - 1)
     right = np.minimum(left + 1, index.size - 1)
     t0, t1 = time[entries.sample[index[left]]], time[entries.sample[index[right]]]
-    span = np.where(index[left] == np.arange(entries.size), 0.0, t1 - t0)  # 0 on the coarse entries
-    s = np.divide(time[entries.sample] - t0, span, out=np.zeros(entries.size), where=span > 0.0)
-    s2, s3 = s * s, s * s * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2
-    p0, p1 = coarse[..., left], coarse[..., right]
-    out = np.empty((3, 3, entries.size))
-    out[0] = h00 * p0[0] + span * h10 * p0[1] + h01 * p1[0] + span * h11 * p1[1]
-    out[1] = h00 * p0[1] + span * h10 * p0[2] + h01 * p1[1] + span * h11 * p1[2]
+    span = np.where(index[left] == np.arange(size), 0.0, t1 - t0)  # 0 on the coarse entries
+    u = np.divide(time[entries.sample] - t0, span, out=np.zeros(size), where=span > 0.0)
+    p0, v0, a0 = (coarse[i][..., left] for i in range(3))
+    p1, v1, a1 = (coarse[i][..., right] for i in range(3))
+    h, h2 = span, span * span
+    big_p = p1 - p0 - h * v0 - 0.5 * h2 * a0
+    big_v = h * (v1 - v0) - h2 * a0
+    big_a = h2 * (a1 - a0)
+    c3 = 10.0 * big_p - 4.0 * big_v + 0.5 * big_a
+    c4 = -15.0 * big_p + 7.0 * big_v - big_a
+    c5 = 6.0 * big_p - 3.0 * big_v + 0.5 * big_a
     safe = np.where(span > 0.0, span, 1.0)
-    d00, d10, d11 = (6 * s2 - 6 * s) / safe, 3 * s2 - 4 * s + 1, 3 * s2 - 2 * s
-    out[2] = d00 * (p0[1] - p1[1]) + d10 * p0[2] + d11 * p1[2]
+    out = np.empty((3, 3, size))
+    out[0] = p0 + u * (h * v0 + u * (0.5 * h2 * a0 + u * (c3 + u * (c4 + u * c5))))
+    out[1] = v0 + u * (h2 * a0 + u * (3.0 * c3 + u * (4.0 * c4 + u * 5.0 * c5))) / safe
+    out[2] = a0 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5)) / (safe * safe)
     return out
 
 
 def _coarse_start(problem: RimProblem, start: np.ndarray) -> np.ndarray:
     """The start interpolated from the fixed point on every ``_COARSE_STEP`` of the runs (nested
     iteration: the coarse grid's fixed point differs from the fine one by the Hermite rule's error,
-    O(h^4) over a run, so the fine iteration starts that close), or ``start`` on coarse grids."""
+    O(h^4) over a run, and the quintic interpolation's, so the fine iteration starts that close), or
+    ``start`` on coarse grids."""
     entries = problem.entries
     steps = entries.step[entries.step > 0.0]
     every = int(_COARSE_STEP / float(np.median(steps))) if steps.size else 1
