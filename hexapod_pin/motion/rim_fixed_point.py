@@ -202,10 +202,11 @@ def _block_map(geometry: LegGeometry, radius: float, c: _Constants, g: np.ndarra
                rolling: np.ndarray) -> np.ndarray:
     """The per-entry part of the map at the pad centres ``g`` (3 levels, 3, m) [m, m/s, m/s^2], written
     to ``offsets`` (the rim offsets o, o', o'', (3, 3, m)) and ``rolling`` (the rolling velocity r and
-    its rate, (2, 3, m)); returns the femur-joint-to-foot distances (m,) [m]. The
-    foot motion relative to the trunk in L0 (:func:`~hexapod_pin.kinematics.relative_foot_motion`),
-    the leg IK (:func:`~hexapod_pin.kinematics.leg_joints`), the tibia axis and angular velocity in
-    G0, the rim offsets and the rolling velocity (:func:`~hexapod_pin.motion.pad_contact.rolling_velocity`)."""
+    its rate, (2, 3, m)); returns the femur-joint-to-foot distances (m,) [m]. The foot motion relative
+    to the trunk in L0 (:func:`~hexapod_pin.kinematics.relative_foot_motion`), the leg IK
+    (:func:`~hexapod_pin.kinematics.leg_joints`), the tibia axis and angular velocity w in G0, the rim
+    offsets o and the rolling velocity ``r = w x o - o'``, ``r' = w' x o + w x o' - o''``
+    (:mod:`~hexapod_pin.motion.pad_contact`)."""
     rot, w_l, wd_l = c.rotation, c.omega_local, c.omega_dot_local
     p_l = _rotate_back(rot, g[0] - c.position)
     w_p = cross3(w_l, p_l)
