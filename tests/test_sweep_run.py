@@ -430,6 +430,24 @@ def test_chunk_size_aims_at_half_a_second_and_keeps_the_tail_balanced(tmp_path: 
     assert not (tmp_path / "unused").exists()
 
 
+def test_compaction_merges_the_point_files_from_its_threshold_on(tmp_path: Path) -> None:
+    from hexapod_pin.sweep.dataset import COMPACT_MIN_FILES
+
+    assert COMPACT_MIN_FILES == 32
+    with SweepDataset(tmp_path / "out", "s") as dataset:
+        for k in range(3):  # three chunks of 1, 2 and 3 rows
+            dataset.write([{"point_hash": f"h{k}{j}", "status": "feasible", "energy": float(j),
+                           "finished_at": 10.0 * k + j} for j in range(k + 1)],
+                          {})
+        assert dataset.compact(min_files=4) is None and len(list(dataset.partition.iterdir())) == 3
+        before = read_points(tmp_path / "out").sort_values("point_hash").reset_index(drop=True)
+        part = dataset.compact(min_files=3)
+        assert part is not None and [p.name for p in dataset.partition.iterdir()] == [part.name]
+    after = read_points(tmp_path / "out").sort_values("point_hash").reset_index(drop=True)
+    assert len(after) == 6
+    pd.testing.assert_frame_equal(before, after)
+
+
 def _fail_at_points(exit_deg: float, raise_deg: float, claim: str) -> None:
     """On a worker: the first run of the point at ``exit_deg`` (on any worker: it creates ``claim``)
     ends the worker process; a run of the point at ``raise_deg`` raises."""

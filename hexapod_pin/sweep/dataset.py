@@ -5,7 +5,8 @@ Layout of a dataset directory::
     sweep.json                       manifest: the sweeps written here (spec text, axes, columns)
     points/sweep=<id>/pt-<hash>-<n>-<tag>.parquet   one file per finished chunk of n points
                                                      (from its first point's hash), written atomically
-    points/sweep=<id>/part-<n>.parquet    compacted fragments (after a sweep completes)
+    points/sweep=<id>/part-<n>.parquet    compacted fragments (after a sweep completes with at
+                                          least COMPACT_MIN_FILES point files)
     boundaries/<id>.parquet          boundary-search results (one row per line)
     robots/<sha256>.toml             the robot parameter files the points used (content-addressed)
     results/<hash>/results.npz       optional full Results of each point
@@ -40,6 +41,9 @@ from hexapod_pin.errors import ParameterError
 from hexapod_pin.io import atomic_path, atomic_write_text, ensure_writable_dir
 
 FORMAT = "hexapod_pin.sweep/1"
+#: A sweep's point files are merged into one part file when it completes with at least this many
+#: (fewer small files read in less time than merging them takes: ~5 ms a file).
+COMPACT_MIN_FILES = 32
 _CORE_TYPES: dict[str, pa.DataType] = {
     "point_hash": pa.string(), "package_version": pa.string(), "line": pa.string(), "status": pa.string(),
     "feasible": pa.bool_(), "constraint": pa.string(), "infeasible_time": pa.float64(),
@@ -203,10 +207,11 @@ class SweepDataset:
             pq.write_table(rows_table(rows, axis_types), tmp)
         return path
 
-    def compact(self) -> Path | None:
-        """Merge this sweep's point files into one part file (written before the point files go)."""
+    def compact(self, min_files: int = COMPACT_MIN_FILES) -> Path | None:
+        """Merge this sweep's point files into one part file (written before the point files go),
+        when there are at least ``min_files`` (and at least 2)."""
         points = sorted(self.partition.glob("pt-*.parquet"))
-        if len(points) < 2:
+        if len(points) < max(2, min_files):
             return None
         table = pa.concat_tables([pq.read_table(p) for p in points], promote_options="permissive")
         path = self.partition / f"part-{uuid.uuid4().hex[:12]}.parquet"
