@@ -108,6 +108,33 @@ def test_signal_during_the_npz_write_is_the_error_raised(tmp_path: Path, monkeyp
     assert list(tmp_path.iterdir()) == []
 
 
+def test_error_inside_an_npz_member_is_the_error_raised(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A full disk while member 2 is being written: that OSError is raised (not zipfile's "Can't close
+    the ZIP file while there is an open writing handle", which an archive closed with a member still
+    open gives), nothing is left for ``ZipFile.__del__`` to report at exit and no file is left behind."""
+    import gc
+    import sys
+
+    real = np.lib.format.write_array
+    calls = []
+
+    def write_then_fail(fp: object, array: np.ndarray, **kwargs: object) -> None:
+        calls.append(1)
+        if len(calls) == 2:
+            fp.write(b"partial")  # type: ignore[attr-defined]
+            raise OSError(28, "No space left on device")
+        real(fp, array, **kwargs)
+
+    unraisable: list[object] = []
+    monkeypatch.setattr(np.lib.format, "write_array", write_then_fail)
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    with pytest.raises(OSError, match="No space left on device"):
+        _results().save(tmp_path)
+    gc.collect()
+    assert len(calls) == 2 and unraisable == []
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_signal_delivered_to_another_thread_is_held_back_too(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A SIGINT the kernel hands to another thread (a library's worker thread) runs its Python handler
     in the main thread at once, whatever the main thread's signal mask: it is held back as well and

@@ -29,7 +29,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import daqp
-import eigenpy  # type: ignore[import-untyped]
+import eigenpy
 import numpy as np
 import scipy.linalg
 
