@@ -25,7 +25,7 @@ end-effector parameterization", RA-L 2018 (towr).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import daqp
@@ -39,6 +39,7 @@ __all__ = [
     "TorqueFaces",
     "TorqueModel",
     "balance_margin",
+    "least_feasible",
     "margin_model",
     "margin_models",
     "wrench_map",
@@ -380,10 +381,16 @@ def needed_friction(support: np.ndarray, foot_position_in_world: np.ndarray, ter
         cone = support_cone(support, foot_position_in_world, terrain_rotation, zero_slip, law)
         return balance_margin(cone, com, force, moment_rate, weight) >= 0.0
 
-    low, high = 0.0, 100.0
+    return least_feasible(feasible)
+
+
+def least_feasible(feasible: Callable[[float], bool], high: float = 100.0, tolerance: float = 1e-4) -> float:
+    """The least x in (0, ``high``] with ``feasible(x)`` (monotone: feasible above it), by bisection to
+    ``tolerance``; ``inf`` if ``feasible(high)`` is False."""
+    low = 0.0
     if not feasible(high):
         return math.inf
-    while high - low > 1e-4:
+    while high - low > tolerance:
         mid = 0.5 * (low + high)
         low, high = (low, mid) if feasible(mid) else (mid, high)
     return high

@@ -41,6 +41,7 @@ from hexapod_pin.motion.balance_cone import (
     TorqueFaces,
     TorqueModel,
     balance_margin,
+    least_feasible,
     margin_models,
     needed_friction,
     support_cone,
@@ -375,13 +376,7 @@ def needed_torque_scale(cone: SupportCone, c: Centroidal, j: int, weight: float,
         return balance_margin(cone, c.com[j], c.force[j], c.moment_rate[j], weight,
                               _torque(cone, c, j, limits, scale)) >= 0.0
 
-    low, high = 0.0, 100.0
-    if not feasible(high):
-        return math.inf
-    while high - low > 1e-4:
-        mid = 0.5 * (low + high)
-        low, high = (low, mid) if feasible(mid) else (mid, high)
-    return high
+    return least_feasible(feasible)
 
 
 __all__ += ["FootMotion", "choose_knots", "interpolate", "needed_torque_scale", "target_margin"]
