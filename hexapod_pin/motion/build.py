@@ -45,7 +45,7 @@ import numpy as np
 
 from hexapod_pin.errors import ParameterError
 from hexapod_pin.model.robot import LeggedRobot
-from hexapod_pin.motion.contacts import ContactSchedule, contact_schedule, sample_times
+from hexapod_pin.motion.contacts import ContactSchedule, contact_schedule, gait_time, sample_times
 from hexapod_pin.motion.feet import FootMotion, foot_motion
 from hexapod_pin.motion.ik import IKStage, JointMotion
 from hexapod_pin.motion.motion_plan import MotionPlan
@@ -57,7 +57,7 @@ from hexapod_pin.motion.trunk import TrunkContext, TrunkMotion, nominal_trunk
 from hexapod_pin.motion.trunk_stage import plan_trunk
 from hexapod_pin.scenario import Scenario, checked_scenario
 from hexapod_pin.terrain import Terrain, make_terrain
-from hexapod_pin.trajectory import GaitClock, TrunkState
+from hexapod_pin.trajectory import TrunkState
 
 _LOG = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ def build_plan(scenario: Scenario, robot: LeggedRobot) -> MotionPlan:
     joints = solve_on_terrain(ik, trunk.state, scenario)
     plan = assemble_plan(scenario, pose, contacts, context, trunk, joints, feet_terrain)
     plan.touchdown_states = touchdown_states(context, trunk, joints, plan,  # off the grid (issue 12 item 6)
-                                             partial(assemble_plan, scenario, pose, contacts))
+                                             partial(assemble_plan, scenario, pose, contacts, cycles=plan.cycle_times))
     return plan
 
 
@@ -104,12 +104,6 @@ def foot_targets(scenario: Scenario, robot: LeggedRobot, pose: InitialPose, cont
         raise ParameterError("footholds.pad_contact", "rim", "'centre' for a robot without the analytic leg IK")
     geometry = pose.geometry
     return partial(rim_contact_feet, scenario, robot, geometry, contacts, terrain, feet=feet, time=time)
-
-
-def gait_time(contacts: ContactSchedule, clock: GaitClock, time: np.ndarray) -> np.ndarray:
-    """The gait clock (N,) [s] at the samples: ``g0 + tau`` until the trunk stops, then real time."""
-    t_stop = contacts.warp.t_stop
-    return np.where(time <= t_stop, contacts.g0 + clock.tau, contacts.g_end + (time - t_stop))
 
 
 def terrain_normals(terrain: Terrain, feet: FootMotion) -> np.ndarray:
@@ -138,10 +132,12 @@ def _log_landing_heights(scenario: Scenario, contacts: ContactSchedule) -> None:
 
 
 def assemble_plan(scenario: Scenario, pose: InitialPose, contacts: ContactSchedule, context: TrunkContext,
-                  trunk: TrunkMotion, joints: JointMotion, feet_terrain: np.ndarray | None = None) -> MotionPlan:
+                  trunk: TrunkMotion, joints: JointMotion, feet_terrain: np.ndarray | None = None, *,
+                  cycles: np.ndarray | None = None) -> MotionPlan:
     """The :class:`MotionPlan` of the stages' results; ``feet_terrain`` (N, n, 3, 3): the terrain
     frames A^{G0 G} below ``context.feet``'s targets when already computed (used where the plan's
-    feet are those)."""
+    feet are those); ``cycles``: :func:`cycle_times` when already computed (the touchdown states reuse
+    the plan's)."""
     state = trunk.state
     feet = context.feet if joints.feet is None else joints.feet
     if feet_terrain is None or feet is not context.feet or feet.ground_xy is not None:
@@ -163,7 +159,8 @@ def assemble_plan(scenario: Scenario, pose: InitialPose, contacts: ContactSchedu
         foot_position=feet.position, foot_velocity=feet.velocity, foot_acceleration=feet.acceleration,
         support=feet.support, terrain_rotation=feet_terrain,
         slip_velocity=feet.slip_velocity, foothold=feet.foothold, near_singular=joints.near_singular,
-        touchdowns=feet.touchdowns, cycle_times=cycle_times(scenario, contacts), scenario=scenario,
+        touchdowns=feet.touchdowns, cycle_times=cycle_times(scenario, contacts) if cycles is None else cycles,
+        scenario=scenario,
         notes=notes, balance_margin=margin,
     )
 

@@ -23,7 +23,7 @@ from hexapod_pin.gait import GaitSchedule
 from hexapod_pin.motion.pose import InitialPose
 from hexapod_pin.scenario import Scenario
 from hexapod_pin.terrain import Terrain
-from hexapod_pin.trajectory import TimeWarp, slip_motion, slip_peak_speed, swing_apexes
+from hexapod_pin.trajectory import GaitClock, TimeWarp, slip_motion, slip_peak_speed, swing_apexes
 
 EPS = 1e-9  # [s] gait / real time tolerance of phase boundaries
 
@@ -213,10 +213,19 @@ def sample_times(scenario: Scenario, contacts: ContactSchedule) -> np.ndarray:
     return np.arange(n_samples) * h
 
 
+
+def gait_time(contacts: ContactSchedule, clock: GaitClock, time: np.ndarray) -> np.ndarray:
+    """The gait clock (N,) [s] at ``time`` (``clock = contacts.warp.clock(time)``): ``g0 + tau`` until the
+    trunk stops, then real time."""
+    t_stop = contacts.warp.t_stop
+    return np.where(time <= t_stop, contacts.g0 + clock.tau, contacts.g_end + (time - t_stop))
+
+
 __all__ = [
     "ContactSchedule",
     "Phase",
     "contact_schedule",
+    "gait_time",
     "initial_footholds",
     "keep_off_edges",
     "later_footholds",

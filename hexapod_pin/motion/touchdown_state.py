@@ -39,7 +39,7 @@ from collections.abc import Callable
 import numpy as np
 
 from hexapod_pin.kinematics import tibia_axes
-from hexapod_pin.motion.contacts import EPS, ContactSchedule
+from hexapod_pin.motion.contacts import EPS, ContactSchedule, gait_time
 from hexapod_pin.motion.feet import FootMotion, foot_motion, phase_table
 from hexapod_pin.motion.ik import IKStage, JointMotion
 from hexapod_pin.motion.motion_plan import MotionPlan
@@ -179,8 +179,8 @@ def touchdown_states(context: TrunkContext, trunk: TrunkMotion, joints: JointMot
     solved = ik.solve(trunk_td)
     if rim:
         feet = _rim_ground(context, trunk_td, solved, feet, nominal)
-    sub = dataclasses.replace(context, time=times, gait_time=_gait_time(contacts, times), feet=feet,
-                              nominal=trunk_td, ik=ik)
+    clock = gait_time(contacts, contacts.warp.clock(times), times)
+    sub = dataclasses.replace(context, time=times, gait_time=clock, feet=feet, nominal=trunk_td, ik=ik)
     return assemble(sub, TrunkMotion(trunk_td), solved._replace(feet=feet))
 
 
@@ -193,12 +193,6 @@ def _rim_ground(context: TrunkContext, trunk: TrunkState, solved: JointMotion, f
     axes = np.einsum("mij,mlj->mli", trunk.rotation, tibia_axes(pose.geometry, angles))
     pad = pad_contact_of(robot)
     return with_rim_ground(axes, feet, nominal, context.terrain, pad.radius, pad.depth)
-
-
-def _gait_time(contacts: ContactSchedule, times: np.ndarray) -> np.ndarray:
-    """The gait clock [s] at ``times`` (build_plan's ``gait_time``: g0 + tau until the trunk stops, then real time)."""
-    t_stop = contacts.warp.t_stop
-    return np.where(times <= t_stop, contacts.g0 + contacts.warp.clock(times).tau, contacts.g_end + (times - t_stop))
 
 
 __all__ = ["Assemble", "quintic_hermite", "rim_feet_at", "taylor", "touchdown_states", "trunk_at", "with_rim_ground"]
