@@ -382,3 +382,92 @@ def test_anderson_pseudo_solve_is_the_pseudo_inverse() -> None:
         gram, rhs = a @ a.T, rng.normal(size=m)
         np.testing.assert_allclose(_pseudo_solve(gram, rhs), np.linalg.pinv(gram, rcond=1e-12) @ rhs,
                                    rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["staircase", "undulating", "slope"])
+def test_compiled_fixed_point_equals_the_numpy_passes_and_the_reference(name: str) -> None:
+    """The compiled kernel (hexapod_pin.motion.rim_kernel) against the numpy passes over blocks of entries
+    and the whole-array reference, on the staircase, the undulating terrain (its Hessian by central
+    differences) and a slope: both iterations stop within tau rho / (1 - rho) <= tau of the fixed point
+    (the equivalence test above), so they agree to 2 tau, G, G', G'' and H, H', H''."""
+    from pad_contact_reference import support_pad_centres as reference
+
+    from hexapod_pin.motion.pad_contact import support_pad_centres
+    from hexapod_pin.motion.rim_fixed_point import TOLERANCE, kernel_terrain
+
+    args = _captured_fixed_point(name)
+    assert kernel_terrain(args[2]) is not None  # the kernel's terrain, not the numpy fallback
+    compiled, passes, old = support_pad_centres(*args), support_pad_centres(*args, compiled=False), reference(*args)
+    for other in (passes, old):
+        for level, tol in enumerate(TOLERANCE):
+            np.testing.assert_allclose(compiled[0][level], other[0][level], rtol=0, atol=2 * tol)
+            np.testing.assert_allclose(compiled[1][level], other[1][level], rtol=0, atol=2 * tol)
+    assert np.abs(compiled[0][0] - args[4].position)[args[4].support].max() > 1e-3  # not trivial
+
+
+@pytest.mark.parametrize("name", ["staircase", "undulating", "slope", "banking", "flat_floor"])
+def test_kernel_surface_is_the_terrain_surface(name: str) -> None:
+    """The kernel's terrain (height, normal, surface velocity and acceleration along a path) equals
+    surface_motion's on the Terrain classes at random points, to rounding."""
+    from hexapod_pin.motion import rim_kernel
+    from hexapod_pin.motion.rim_fixed_point import kernel_terrain, surface_motion
+
+    terrain = make_terrain(load_scenario(name).terrain)
+    kind, parameters = kernel_terrain(terrain)
+    rng = np.random.default_rng(7)
+    xy, vxy, axy = rng.uniform(-1.0, 2.0, (50, 2)), rng.normal(size=(50, 2)), rng.normal(size=(50, 2))
+    depth = 1e-3
+    expected = surface_motion(terrain, xy, vxy, axy, depth)
+    got = np.array([rim_kernel._surface(kind, parameters, depth, tuple(p), tuple(v), tuple(a))
+                    for p, v, a in zip(xy, vxy, axy)])
+    for level in range(3):
+        np.testing.assert_allclose(got[:, level], expected[level][:, 2], rtol=1e-12, atol=1e-12)
+    assert np.ptp(got[:, 0]) > 1e-3 or name == "flat_floor"  # the points are not all alike
+
+
+def test_kernel_terrain_leaves_height_maps_to_the_numpy_passes() -> None:
+    from hexapod_pin.motion.rim_fixed_point import kernel_terrain
+
+    assert kernel_terrain(make_terrain(load_scenario("heightmap").terrain)) is None
+
+
+def test_kernel_pseudo_solve_is_the_pseudo_inverse() -> None:
+    """The kernel's Anderson solve (cyclic Jacobi eigendecomposition) equals numpy's pseudo-inverse and
+    eigendecomposition on full-rank and rank-deficient Gram matrices (independent: LAPACK)."""
+    from hexapod_pin.motion.rim_kernel import pseudo_solve, symmetric_eigen
+
+    rng = np.random.default_rng(13)
+    for m, rank in ((1, 1), (2, 2), (3, 3), (3, 2), (3, 1)):
+        a = rng.normal(size=(m, rank)) @ rng.normal(size=(rank, 7))
+        gram, rhs = a @ a.T, rng.normal(size=m)
+        np.testing.assert_allclose(pseudo_solve(gram, rhs), np.linalg.pinv(gram, rcond=1e-12) @ rhs,
+                                   rtol=1e-9, atol=1e-12)
+        w, v = symmetric_eigen(gram)
+        np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(gram), rtol=0, atol=1e-12 * np.abs(w).max())
+        np.testing.assert_allclose(v @ np.diag(w) @ v.T, gram, rtol=0, atol=1e-12 * np.abs(gram).max())
+    assert np.array_equal(pseudo_solve(np.zeros((2, 2)), np.ones(2)), np.zeros(2))
+
+
+def test_compiled_fixed_point_raises_the_numpy_passes_errors(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Out of reach (the trunk lifted 0.3 m) and too few iterations: the compiled kernel raises the same
+    KinematicsError, message and all, as the numpy passes."""
+    import hexapod_pin.motion.rim_fixed_point as rim_fixed_point
+    from hexapod_pin.errors import KinematicsError
+    from hexapod_pin.motion.pad_contact import support_pad_centres
+
+    args = list(_captured_fixed_point("staircase"))
+    trunk = args[3]
+    lifted = [*args[:3], trunk._replace(position=trunk.position + [0.0, 0.0, 0.3]), *args[4:]]
+    messages = []
+    for compiled in (True, False):
+        with pytest.raises(KinematicsError, match="out of reach") as error:
+            support_pad_centres(*lifted, compiled=compiled)
+        messages.append(str(error.value))
+    assert messages[0] == messages[1]
+    monkeypatch.setattr(rim_fixed_point, "MAX_ITERATIONS", 3)
+    messages = []
+    for compiled in (True, False):
+        with pytest.raises(KinematicsError, match="did not converge in 3 iterations") as error:
+            support_pad_centres(*args, compiled=compiled)
+        messages.append(str(error.value))
+    assert messages[0] == messages[1]

@@ -109,12 +109,14 @@ def rolled_distance(r: np.ndarray, rd: np.ndarray, support: np.ndarray, time: np
 
 
 def support_pad_centres(geometry: LegGeometry, pad: PadContact, terrain: Terrain, trunk: TrunkState,
-                        feet: FootMotion, time: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
+                        feet: FootMotion, time: np.ndarray, *,
+                        compiled: bool = True) -> tuple[tuple[np.ndarray, ...], ...]:
     """(G, G', G''), (H, H', H'') (N,n,3) on the support samples (swing entries: the nominal feet and
     their contact points) and the material slip velocity s at H (N,n,3) [m/s]. H starts at the
     touchdown's foothold and moves with the slip plus the pad's rolling, staying on the terrain at
     depth p; G = H + R e (the fixed point on the support entries alone,
-    :func:`~hexapod_pin.motion.rim_fixed_point.solve_pad_centres`)."""
+    :func:`~hexapod_pin.motion.rim_fixed_point.solve_pad_centres`, in its compiled kernel unless
+    ``compiled`` is false)."""
     nominal = contact_points(terrain, feet, pad.depth)
     touchdowns = {(e.leg - 1, e.step): e.time for e in feet.touchdowns}
     entries = support_entries(feet.support, time, touchdowns)
@@ -122,7 +124,7 @@ def support_pad_centres(geometry: LegGeometry, pad: PadContact, terrain: Terrain
     problem = RimProblem(geometry, pad.radius, pad.depth, terrain, trunk,
                          (feet.position, feet.velocity, feet.acceleration), nominal[3], entries, time)
     start = np.stack([np.ascontiguousarray(x[k, leg].T) for x in nominal[:3]])
-    centres, points = solve_pad_centres(problem, start)
+    centres, points = solve_pad_centres(problem, start, compiled=compiled)
     g = [feet.position.copy(), feet.velocity.copy(), feet.acceleration.copy()]
     h = [x.copy() for x in nominal[:3]]
     for i in range(3):

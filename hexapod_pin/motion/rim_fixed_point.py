@@ -20,14 +20,22 @@ by the plan's IK of the final foot targets.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, NoReturn
 
 import numpy as np
 
 from hexapod_pin.errors import KinematicsError
 from hexapod_pin.kinematics import LegGeometry, _check_reach, leg_joints, tibia_axis_components
 from hexapod_pin.motion.anderson import Anderson
-from hexapod_pin.terrain import PlaneTerrain, StaircaseTerrain, Terrain
+from hexapod_pin.terrain import (
+    BankingTerrain,
+    FlatTerrain,
+    PlaneTerrain,
+    SlopeTerrain,
+    StaircaseTerrain,
+    Terrain,
+    UndulatingTerrain,
+)
 from hexapod_pin.trajectory import TrunkState
 
 TOLERANCE = (1e-12, 1e-10, 1e-8)  # [m, m/s, m/s^2] fixed-point convergence of G, G', G''
@@ -318,7 +326,7 @@ def interpolated(coarse: np.ndarray, index: np.ndarray, entries: SupportEntries,
     return out
 
 
-def _coarse_start(problem: RimProblem, start: np.ndarray) -> np.ndarray:
+def _coarse_start(problem: RimProblem, start: np.ndarray, compiled: bool = True) -> np.ndarray:
     """The start interpolated from the fixed point on every ``_COARSE_STEP`` of the runs (nested
     iteration: the coarse grid's fixed point differs from the fine one by the Hermite rule's error,
     O(h^4) over a run, and the quintic interpolation's, so the fine iteration starts that close), or
@@ -329,19 +337,92 @@ def _coarse_start(problem: RimProblem, start: np.ndarray) -> np.ndarray:
     if every < 2 or entries.size <= _BLOCK:
         return start
     coarse, index = coarse_entries(entries, problem.time, every)
-    centres, _ = solve_pad_centres(problem._replace(entries=coarse), start[..., index])
+    centres, _ = solve_pad_centres(problem._replace(entries=coarse), start[..., index], compiled=compiled)
     return interpolated(centres, index, entries, problem.time)
 
 
-def solve_pad_centres(problem: RimProblem, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def kernel_terrain(terrain: Terrain) -> tuple[int, np.ndarray] | None:
+    """The compiled kernel's terrain (:mod:`~hexapod_pin.motion.rim_kernel`): its kind and parameters for
+    the analytic terrains (planes, the staircase, the undulating waves), None for the others (height
+    maps: the numpy passes of :func:`solve_pad_centres`)."""
+    kind = type(terrain)
+    config = terrain.config
+    if kind in (PlaneTerrain, FlatTerrain, SlopeTerrain, BankingTerrain):
+        grad = terrain.gradient(np.zeros(2))
+        return 0, np.array([config.height, grad[0], grad[1]])
+    if kind is StaircaseTerrain:
+        return 1, np.array([config.height, config.step_height, config.start, config.step_breadth,
+                            float(config.n_steps)])
+    if isinstance(terrain, UndulatingTerrain) and kind is UndulatingTerrain:
+        u = terrain._u
+        return 2, np.array([config.height, config.amplitude, terrain._k, u[0], u[1]])
+    return None
+
+
+def _packed_constants(c: _Constants) -> np.ndarray:
+    """The kernel's per-entry constants (E, 36) (:data:`~hexapod_pin.motion.rim_kernel.CONSTANT_ROWS`)."""
+    size = c.position.shape[1]
+    rows = np.concatenate([c.rotation.reshape(9, size), c.position, c.velocity, c.acceleration, c.omega,
+                           c.omega_dot, c.normal, c.omega_local, c.omega_dot_local, c.mount])
+    return np.ascontiguousarray(rows.T)
+
+
+def _require_finite(name: str, x: np.ndarray) -> None:
+    if not np.all(np.isfinite(x)):
+        raise KinematicsError(f"pad-rim contact: non-finite {name} on the support entries")
+
+
+def _solve_compiled(problem: RimProblem, terrain: tuple[int, np.ndarray], c: _Constants, nominal: np.ndarray,
+                    g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_pad_centres`' iteration in the compiled kernel (inputs checked here, errors raised
+    here from its status)."""
+    from hexapod_pin.motion import rim_kernel
+
+    entries, geometry = problem.entries, problem.geometry
+    constants = _packed_constants(c)
+    size = entries.size
+    for name, x in (("trunk motion or terrain normal", constants), ("nominal feet", nominal),
+                    ("pad-centre start", g)):
+        _require_finite(name, x)
+    if g.shape != (3, 3, size) or nominal.shape != (3, 3, size) or constants.shape != (size, 36):
+        raise KinematicsError(f"pad-rim contact: inconsistent support-entry arrays {g.shape}, {nominal.shape}")
+    legs = np.array([geometry.coxa_length, geometry.femur_length, geometry.tibia_length, geometry.min_reach,
+                     geometry.max_reach])
+    iterate = np.array(g, dtype=float, order="C")
+    image, h, dist, change = np.empty_like(iterate), np.empty_like(iterate), np.empty(size), np.zeros(3)
+    status, _ = rim_kernel.fixed_point(
+        iterate, constants, np.ascontiguousarray(nominal), np.ascontiguousarray(entries.step, dtype=float),
+        np.ascontiguousarray(entries.first, dtype=np.int64), np.ascontiguousarray(entries.lead, dtype=float),
+        legs, float(problem.radius), float(problem.depth), terrain[0], terrain[1], np.array(TOLERANCE),
+        MAX_ITERATIONS, ANDERSON_DEPTH, image, h, dist, change)
+    if status == rim_kernel.OUT_OF_REACH:
+        _check_reach_of(geometry, entries, dist, problem.normal.shape[:2], problem.time)
+        raise KinematicsError("pad-rim contact: an iterate of the pad centres left the legs' reach")
+    if status != rim_kernel.CONVERGED:
+        _raise_not_converged([float(x) for x in change])
+    return image, h
+
+
+def _raise_not_converged(change: list[float]) -> NoReturn:
+    raise KinematicsError(f"pad-rim contact: the pad-centre fixed point did not converge in {MAX_ITERATIONS} "
+                          f"iterations (last changes {change[0]:.3g} m, {change[1]:.3g} m/s, {change[2]:.3g} m/s^2)")
+
+
+def solve_pad_centres(problem: RimProblem, start: np.ndarray, *,
+                      compiled: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The pad centres G, G', G'' (3 levels, 3, E) on the support entries, iterated from ``start``
     (3, 3, E) (on fine grids, from the coarse grid's fixed point, :func:`_coarse_start`), and the contact
     points H, H', H'' there; KinematicsError if the iteration does not converge in :data:`MAX_ITERATIONS`
-    (or an iterate leaves the legs' reach)."""
+    (or an iterate leaves the legs' reach). On the analytic terrains (:func:`kernel_terrain`) and with
+    ``compiled`` the iteration runs in the compiled kernel (:mod:`~hexapod_pin.motion.rim_kernel`), else
+    in numpy passes over blocks of entries; the two agree to the tolerances (tests/test_pad_contact.py)."""
     entries = problem.entries
-    g = _coarse_start(problem, start)
+    g = _coarse_start(problem, start, compiled)
     c = _constants(problem.geometry, problem.trunk, entries, problem.normal)
     nominal = np.stack([np.ascontiguousarray(x[entries.sample, entries.leg].T) for x in problem.feet])
+    terrain = kernel_terrain(problem.terrain) if compiled else None
+    if terrain is not None:
+        return _solve_compiled(problem, terrain, c, nominal, g)
     scale = np.array(TOLERANCE)[:, None, None]
     accelerate = Anderson(ANDERSON_DEPTH)
     change = [math.inf] * 3
@@ -353,10 +434,9 @@ def solve_pad_centres(problem: RimProblem, start: np.ndarray) -> tuple[np.ndarra
         # the next iterate: the map's image, extrapolated over the last few (Anderson acceleration),
         # in units of the tolerances so that the three quantities weigh alike
         g = (accelerate((g / scale).ravel(), (image / scale).ravel()).reshape(g.shape)) * scale
-    raise KinematicsError(f"pad-rim contact: the pad-centre fixed point did not converge in {MAX_ITERATIONS} "
-                          f"iterations (last changes {change[0]:.3g} m, {change[1]:.3g} m/s, {change[2]:.3g} m/s^2)")
+    _raise_not_converged(change)
 
 
 __all__ = ["ANDERSON_DEPTH", "MAX_ITERATIONS", "TOLERANCE", "RimProblem", "SupportEntries", "cross3", "dot3",
-           "hermite_rolled", "rim_offset_components", "solve_pad_centres", "support_entries", "support_runs",
-           "surface_motion"]
+           "hermite_rolled", "kernel_terrain", "rim_offset_components", "solve_pad_centres", "support_entries",
+           "support_runs", "surface_motion"]
