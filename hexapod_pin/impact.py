@@ -14,8 +14,8 @@ them), ``F`` the Hunt-Crossley law of the contact layer for each foot and ``F_st
 normal loads the QP gives those feet at the touchdown state (the plan's stages at the touchdown instant,
 :mod:`hexapod_pin.motion.touchdown_state`). It starts at ``delta = 0``,
 ``delta_dot`` = the normal touchdown speeds, and is integrated by the contact layer's landing
-integrator (:func:`hexapod_pin.contact.landing.integrate_landing`: Radau IIA, order 5, with
-its collocation polynomials read between the steps) until the feet have settled
+integrator (:func:`hexapod_pin.contact.landing.integrate_landing`: Radau IIA, order 5, compiled,
+with its collocation polynomials read between the steps) until the feet have settled
 (:func:`settling_time`). The impact force of each foot is what it carries beyond the static
 load the QP already gives it, ``f_imp = max(F - F_static, 0)``. While the law builds up (the
 first tens of microseconds) ``F`` is below the static load; the results keep the QP's share
@@ -222,18 +222,19 @@ def resolve_landings(
     inverse_masses: Sequence[np.ndarray], speeds: Sequence[np.ndarray], statics: Sequence[np.ndarray],
     contact: ContactParams, sub_grid_ends: Sequence[float] | None = None,
 ) -> list[ResolvedLanding]:
-    """:func:`resolve_landing` for several landings at once (events with equal numbers of feet are
-    integrated together, :func:`hexapod_pin.contact.landing.integrate_landings`)."""
+    """:func:`resolve_landing` for several landings at once: the events with equal numbers of feet are one
+    call of the compiled integrator (:func:`hexapod_pin.contact.landing.integrate_landings`), each on its own
+    steps until its own settling time, so each result is the one it has alone."""
     ends = [math.inf] * len(speeds) if sub_grid_ends is None else list(sub_grid_ends)
     out: list[ResolvedLanding | None] = [None] * len(speeds)
     by_size: dict[int, list[int]] = {}
     for i, v in enumerate(speeds):
         by_size.setdefault(len(v), []).append(i)
     for group in by_size.values():
-        horizon = max(settling_time(inverse_masses[i], statics[i], contact) for i in group)
+        horizons = np.array([settling_time(inverse_masses[i], statics[i], contact) for i in group])
         landings = integrate_landings(np.array([inverse_masses[i] for i in group]),
                                       np.array([speeds[i] for i in group]), np.array([statics[i] for i in group]),
-                                      contact, horizon, rtol=IMPACT_RTOL)
+                                      contact, horizons, rtol=IMPACT_RTOL)
         for i, landing in zip(group, landings):
             figures = _figures(landing)
             end = min(max(figures.end, 1e-6), 0.999 * ends[i])

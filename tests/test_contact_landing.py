@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from hexapod_pin.contact.landing import integrate_landing
+from hexapod_pin.contact import landing_kernel
+from hexapod_pin.contact.landing import integrate_landing, integrate_landings
 from hexapod_pin.contact.normal import hunt_crossley
+from hexapod_pin.errors import ParameterError, SolverError
 from hexapod_pin.impact import IMPACT_RTOL, ImpactWindow, settling_time, touchdown_impact
 from hexapod_pin.model.robot import LeggedRobot
 from hexapod_pin.params import ContactParams, load_robot_params
@@ -129,3 +132,107 @@ def test_tolerance_convergence() -> None:
         errors.append(np.abs(x - reference.penetration).max())
     assert errors[0] > errors[1] > errors[2] and errors[2] < 1e-4 * PARAMS.contact.penetration_depth
     assert 1e-3 <= horizon <= 0.25
+
+
+TABLE_I_LITERAL = ContactParams(stiffness=1e8, exponent=2.2, damping_max=1e7, penetration_depth=1e-5)
+
+
+@pytest.mark.parametrize("law", [PARAMS.contact, TABLE_I_LITERAL], ids=["recommended", "table-I-literal"])
+def test_kernel_law_is_the_contact_layers_law(law: ContactParams) -> None:
+    """The kernel's per-foot law (force, dF/dx, dF/dv) is hunt_crossley's to rounding, across touchdown, the
+    damping ramp, its end and the clamp (pulling rates); a law 1e-9 off is told apart (negative control)."""
+    p = law.penetration_depth
+    x, v = np.meshgrid(np.concatenate([[-p, -1e-12, 0.0, 1e-12, p], np.linspace(0.0, 3.0 * p, 61)]),
+                       np.linspace(-0.3, 0.3, 41))
+    x, v = x.ravel(), v.ravel()
+    reference = hunt_crossley(x, v, law)
+    values = np.array([landing_kernel._law(a, b, _law_array(law)) for a, b in zip(x, v)])
+    assert (reference.force == 0.0).any() and (reference.force > 0.0).any()  # both sides of the clamp
+    for column, expected in enumerate(reference):
+        np.testing.assert_allclose(values[:, column], expected, rtol=4 * np.finfo(float).eps, atol=0.0)
+    off = _law_array(law) * np.array([1.0, 1.0, 1.0 + 1e-9, 1.0])
+    shifted = np.array([landing_kernel._law(a, b, off)[0] for a, b in zip(x, v)])
+    assert not np.allclose(shifted, reference.force, rtol=4 * np.finfo(float).eps, atol=0.0)
+
+
+def _law_array(law: ContactParams) -> np.ndarray:
+    return np.array([law.stiffness, law.exponent, law.damping_max, law.penetration_depth])
+
+
+def test_kernel_lu_solves_like_lapack() -> None:
+    """The kernel's LU with partial pivoting solves a stage-sized system (18 x 18, a zero leading pivot) as
+    numpy's LAPACK does, to rounding; the factors applied without their row swaps do not (negative control)."""
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(18, 18))
+    a[0, 0] = 0.0
+    b = rng.normal(size=18)
+    lu, piv, x = a.copy(), np.zeros(18, dtype=np.int64), b.copy()
+    landing_kernel._lu_factor(lu, piv)
+    landing_kernel._lu_solve(lu, piv, x)
+    expected = np.linalg.solve(a, b)
+    np.testing.assert_allclose(x, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+    assert piv[0] != 0
+    wrong = b.copy()
+    landing_kernel._lu_solve(lu, np.arange(18), wrong)  # the factors without their row swaps
+    assert np.abs(wrong - expected).max() > 1e-3 * np.abs(expected).max()
+
+
+def _three_landings() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    w = np.linalg.inv(CASE1_EFFECTIVE_MASS)
+    ws = np.stack([w, 0.7 * w, np.diag(np.diag(w))])
+    speeds = np.array([[0.05, 0.05, 0.05], [0.02, 0.08, 0.04], [0.1, 0.01, 0.06]])
+    statics = np.array([CASE1_STATIC, [20.0, 20.0, 25.0], [5.0, 40.0, 15.0]])
+    horizons = np.array([settling_time(wi, si, PARAMS.contact) for wi, si in zip(ws, statics)])
+    return ws, speeds, statics, horizons
+
+
+def test_landings_together_are_each_alone() -> None:
+    """A batch is a loop over landings in the kernel, each on its own steps: every landing integrated with
+    others is bit for bit the one integrated alone (their step counts differ: shared steps would not be)."""
+    ws, speeds, statics, horizons = _three_landings()
+    together = integrate_landings(ws, speeds, statics, PARAMS.contact, horizons, rtol=IMPACT_RTOL)
+    for i, landing in enumerate(together):
+        alone = integrate_landing(ws[i], speeds[i], statics[i], PARAMS.contact, horizons[i], rtol=IMPACT_RTOL)
+        for name in ("time", "penetration", "penetration_rate", "force", "dense"):
+            np.testing.assert_array_equal(getattr(landing, name), getattr(alone, name), err_msg=name)
+        assert landing.time[-1] == horizons[i]
+    assert len({landing.time.size for landing in together}) > 1
+
+
+@pytest.mark.parametrize(("change", "field"), [
+    ({"inverse_masses": np.ones((1, 3, 2))}, "inverse_masses"),
+    ({"inverse_masses": np.full((1, 3, 3), np.nan)}, "inverse_masses"),
+    ({"touchdown_speeds": np.ones((1, 2))}, "touchdown_speeds"),
+    ({"static_loads": np.array([[1.0, np.inf, 1.0]])}, "static_loads"),
+    ({"horizon": 0.0}, "horizon"),
+    ({"horizon": np.array([0.1, 0.1])}, "horizon"),
+    ({"rtol": 1.5}, "rtol"),
+    ({"rtol": -1e-3}, "rtol"),
+    ({"atol_penetration": 0.0}, "atol_penetration"),
+    ({"atol_rate": np.nan}, "atol_rate"),
+    ({"separation": -1e-6}, "separation"),
+    ({"contact": SimpleNamespace(stiffness=1e8, exponent=2.2, damping_max=1e4, penetration_depth=-1.0)},
+     "contact.penetration_depth"),
+])
+def test_bad_inputs_are_refused_before_the_kernel(change: dict, field: str) -> None:
+    args = {"inverse_masses": np.eye(3)[None], "touchdown_speeds": np.full((1, 3), 0.05),
+            "static_loads": np.full((1, 3), 20.0), "contact": PARAMS.contact, "horizon": 0.01, "rtol": IMPACT_RTOL}
+    args.update(change)
+    with pytest.raises(ParameterError) as info:
+        integrate_landings(args.pop("inverse_masses"), args.pop("touchdown_speeds"), args.pop("static_loads"),
+                           args.pop("contact"), args.pop("horizon"), **args)
+    assert info.value.field == field
+
+
+def test_kernel_failures_raise_solver_errors() -> None:
+    """A step size below 1e-14 of the horizon at the start (a 1 km/s touchdown over 1e5 s) and a Newton
+    iteration that fails down to it (a 1e12 s horizon from rest) are SolverErrors; the same foot over 1e9 s
+    settles in a few dozen steps (negative control: the limits are not hit by long horizons as such)."""
+    w, static = np.array([[1.0]]), np.array([20.0])
+    with pytest.raises(SolverError, match=r"step size collapsed at t = 0 s$"):
+        integrate_landing(w, np.array([1e3]), static, PARAMS.contact, 1e5, rtol=IMPACT_RTOL)
+    with pytest.raises(SolverError, match=r"step size collapsed at t = 0 s \(the Newton iteration does not converge\)"):
+        integrate_landing(w, np.array([1e-12]), static, PARAMS.contact, 1e12, rtol=IMPACT_RTOL)
+    settled = integrate_landing(w, np.array([1e-12]), static, PARAMS.contact, 1e9, rtol=IMPACT_RTOL)
+    assert settled.time[-1] == 1e9 and settled.time.size < 100
+    np.testing.assert_allclose(settled.force[-1], static, rtol=1e-6)  # at rest under its load

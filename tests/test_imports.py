@@ -18,14 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Top-level packages (and stdlib modules) a no-plot CLI run must not import, with what pulls them in.
 HEAVY = {
     "matplotlib": "plots (only --plot-only or a run with plots)",
-    "scipy": "polish (numpy's LAPACK now), terrain height maps, reference integrators",
+    # numba (the compiled kernels) imports scipy, scipy.linalg (its BLAS check) and importlib.metadata itself
+    "scipy.integrate": "the reference integrators", "scipy.optimize": "polish's fallback, the phase-1 LP",
+    "scipy.interpolate": "terrain height maps",
     "meshcat": "the replay (viz)",
     "mujoco": "the MuJoCo validation",
     "dask": "the sweeps",
     "distributed": "the sweeps",
     "pandas": "Results.to_dataframe",
     "pyarrow": "the sweeps' Parquet",
-    "importlib.metadata": "pipeline's versions (module __version__ now), model.zoo (lazy)",
     "xml.sax": "model.urdf's quoteattr (local now)",
 }
 
@@ -68,7 +69,7 @@ def test_the_probe_sees_a_heavy_import(tmp_path: Path) -> None:
         "plots._figure((2.0, 2.0))\n"
         "import hexapod_pin.reference.landing_ivp\n"
     )
-    assert {"matplotlib", "scipy"} <= set(_heavy_imported(body, tmp_path))
+    assert {"matplotlib", "scipy.integrate"} <= set(_heavy_imported(body, tmp_path))
 
 
 def test_versions_in_the_metadata_are_the_installed_distributions() -> None:
