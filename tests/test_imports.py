@@ -35,23 +35,16 @@ import json, sys
 sys.path.insert(0, {root!r})
 {body}
 heavy = {heavy!r}
-print(json.dumps(sorted(m for m in sys.modules if any(m == h or m.startswith(h + ".") for h in heavy))))
+print(json.dumps(sorted(h for h in heavy if h in sys.modules or any(m.startswith(h + ".") for m in sys.modules))))
 """
 
 
-def _heavy_modules(body: str, cwd: Path) -> set[str]:
-    """The modules of the :data:`HEAVY` packages in ``sys.modules`` after ``body`` runs in a fresh interpreter."""
+def _heavy_imported(body: str, cwd: Path) -> list[str]:
+    """The :data:`HEAVY` modules in ``sys.modules`` after ``body`` runs in a fresh interpreter."""
     code = _PROBE.format(root=str(ROOT), body=body, heavy=list(HEAVY))
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return set(json.loads(proc.stdout.strip().splitlines()[-1]))
-
-
-def _heavy_imported(body: str, cwd: Path, beyond: set[str] = frozenset()) -> list[str]:  # type: ignore[assignment]
-    """The :data:`HEAVY` packages with a module in ``sys.modules`` after ``body`` runs in a fresh interpreter
-    (modules in ``beyond`` not counted)."""
-    modules = _heavy_modules(body, cwd) - beyond
-    return sorted(h for h in HEAVY if any(m == h or m.startswith(h + ".") for m in modules))
+    return list(json.loads(proc.stdout.strip().splitlines()[-1]))
 
 
 def test_importing_the_cli_loads_none_of_the_heavy_stacks(tmp_path: Path) -> None:
@@ -64,11 +57,7 @@ def test_a_run_without_plots_or_replay_loads_none_of_them(tmp_path: Path) -> Non
         f"assert main(['--scenario', 'staircase', '--out', {str(tmp_path / 'out')!r}, '--no-plots', '--no-html', "
         "'--quiet']) == 0"
     )
-    # numba (the compiled kernels' library, imported where a kernel runs) imports scipy for its version check
-    # and its BLAS probe (scipy.linalg.cython_blas) and importlib.metadata for its extensions' entry points
-    # when it starts: nothing beyond what numba's start loads counts (its cost is paid once it runs)
-    numba = _heavy_modules("import numba\nnumba.njit(lambda: 0)()", tmp_path)
-    assert _heavy_imported(body, tmp_path, beyond=numba) == []
+    assert _heavy_imported(body, tmp_path) == []
     assert (tmp_path / "out" / "results.npz").is_file()
 
 
