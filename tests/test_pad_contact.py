@@ -449,8 +449,8 @@ def test_kernel_pseudo_solve_is_the_pseudo_inverse() -> None:
 
 
 def test_compiled_fixed_point_raises_the_numpy_passes_errors(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Out of reach (the trunk lifted 0.3 m) and too few iterations: the compiled kernel raises the same
-    KinematicsError, message and all, as the numpy passes."""
+    """Out of reach (the trunk lifted 0.3 m) and too few iterations (one: the whole pass both start with):
+    the compiled kernel raises the same KinematicsError, message and all, as the numpy passes."""
     import hexapod_pin.motion.rim_fixed_point as rim_fixed_point
     from hexapod_pin.errors import KinematicsError
     from hexapod_pin.motion.pad_contact import support_pad_centres
@@ -464,10 +464,10 @@ def test_compiled_fixed_point_raises_the_numpy_passes_errors(monkeypatch: pytest
             support_pad_centres(*lifted, compiled=compiled)
         messages.append(str(error.value))
     assert messages[0] == messages[1]
-    monkeypatch.setattr(rim_fixed_point, "MAX_ITERATIONS", 3)
+    monkeypatch.setattr(rim_fixed_point, "MAX_ITERATIONS", 1)
     messages = []
     for compiled in (True, False):
-        with pytest.raises(KinematicsError, match="did not converge in 3 iterations") as error:
+        with pytest.raises(KinematicsError, match="did not converge in 1 iterations") as error:
             support_pad_centres(*args, compiled=compiled)
         messages.append(str(error.value))
     assert messages[0] == messages[1]

@@ -411,18 +411,20 @@ def _raise_not_converged(change: list[float]) -> NoReturn:
 def solve_pad_centres(problem: RimProblem, start: np.ndarray, *,
                       compiled: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The pad centres G, G', G'' (3 levels, 3, E) on the support entries, iterated from ``start``
-    (3, 3, E) (on fine grids, from the coarse grid's fixed point, :func:`_coarse_start`), and the contact
-    points H, H', H'' there; KinematicsError if the iteration does not converge in :data:`MAX_ITERATIONS`
-    (or an iterate leaves the legs' reach). On the analytic terrains (:func:`kernel_terrain`) and with
-    ``compiled`` the iteration runs in the compiled kernel (:mod:`~hexapod_pin.motion.rim_kernel`), else
-    in numpy passes over blocks of entries; the two agree to the tolerances (tests/test_pad_contact.py)."""
+    (3, 3, E), and the contact points H, H', H'' there; KinematicsError if the iteration does not converge
+    in :data:`MAX_ITERATIONS` (or an iterate leaves the legs' reach). On the analytic terrains
+    (:func:`kernel_terrain`) and with ``compiled`` the compiled kernel solves it
+    (:mod:`~hexapod_pin.motion.rim_kernel`: a whole pass, the forward substitution along the runs, whole
+    passes until converged), else numpy passes over blocks of entries, Anderson-accelerated (on fine grids
+    from the coarse grid's fixed point, :func:`_coarse_start`); the two agree to the tolerances
+    (tests/test_pad_contact.py)."""
     entries = problem.entries
-    g = _coarse_start(problem, start, compiled)
+    terrain = kernel_terrain(problem.terrain) if compiled else None
     c = _constants(problem.geometry, problem.trunk, entries, problem.normal)
     nominal = np.stack([np.ascontiguousarray(x[entries.sample, entries.leg].T) for x in problem.feet])
-    terrain = kernel_terrain(problem.terrain) if compiled else None
-    if terrain is not None:
-        return _solve_compiled(problem, terrain, c, nominal, g)
+    if terrain is not None:  # its forward substitution starts each entry from the previous one: no coarse start
+        return _solve_compiled(problem, terrain, c, nominal, start)
+    g = _coarse_start(problem, start, compiled)
     scale = np.array(TOLERANCE)[:, None, None]
     accelerate = Anderson(ANDERSON_DEPTH)
     change = [math.inf] * 3

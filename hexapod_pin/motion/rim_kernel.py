@@ -1,24 +1,25 @@
 """The pad-rim fixed point (:mod:`hexapod_pin.motion.rim_fixed_point`) as one compiled loop (numba).
 
-The same iteration as :func:`~hexapod_pin.motion.rim_fixed_point.solve_pad_centres`' numpy passes, entry by
+The same map as :func:`~hexapod_pin.motion.rim_fixed_point.solve_pad_centres`' numpy passes, entry by
 entry in plain loops: per support entry the foot motion relative to the trunk, the closed-form leg IK
 (:func:`~hexapod_pin.kinematics.leg_joints`), the tibia axis and angular velocity in G0, the rim offsets and
 the rolling velocity; per support run the rolled distance by the Hermite rule; the contact points on the
 terrain (plane, staircase or undulating: :data:`PLANE`, :data:`STAIRCASE`, :data:`UNDULATING`, their
-parameters in :func:`~hexapod_pin.motion.rim_fixed_point.kernel_terrain`); the Anderson step (type II, the
+parameters in :func:`~hexapod_pin.motion.rim_fixed_point.kernel_terrain`). The iteration (:func:`fixed_point`):
+one whole pass, then the forward substitution along the runs (:func:`_sweep`: the rolled distance couples an
+entry to the earlier ones of its run only, so each entry is solved alone in run order), then whole passes
+until one changes the iterate by no more than the tolerances, Anderson-accelerated (type II, the
 differences' Gram matrix pseudo-inverted by its Jacobi eigendecomposition, eigenvalues below 1e-12 of the
-largest dropped, as :func:`~hexapod_pin.motion.anderson._pseudo_solve`). No fastmath: IEEE arithmetic.
-The caller validates the inputs and raises the project's errors from the status this returns.
-
-Per-entry constants are the rows of one (E, 36) array (:data:`CONSTANT_ROWS`): the trunk's rotation
-A^{G0 L0} (row-major, 9), position, velocity, acceleration, angular velocity and acceleration in G0, the
-terrain normal at the nominal foot, the trunk's angular velocity and acceleration in L0 and the leg's
-mount in L0 (3 each).
+largest dropped, as :func:`~hexapod_pin.motion.anderson._pseudo_solve`) if more than one is needed. No
+fastmath: IEEE arithmetic. The helpers are inlined (``inline="always"``: a call with array arguments would
+pay the arrays' reference counting per entry). The caller validates the inputs and raises the project's
+errors from the status this returns.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -28,38 +29,39 @@ PLANE, STAIRCASE, UNDULATING = 0, 1, 2  # terrain kinds
 CONSTANT_ROWS = 36
 _HESSIAN_STEP = 1e-5  # [m] central differences of the undulating terrain's gradient (as surface_motion)
 _RCOND = 1e-12  # the Anderson fit's eigenvalue cut, relative to the largest
+_LOCAL_FRACTION = 0.01  # an entry's own iteration in the forward substitution stops at this part of the tolerances
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _vec(c, row):
     return (c[row], c[row + 1], c[row + 2])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rotate(c, v):
     """``R v``, R row-major in ``c[0:9]``."""
     return (c[0] * v[0] + c[1] * v[1] + c[2] * v[2], c[3] * v[0] + c[4] * v[1] + c[5] * v[2],
             c[6] * v[0] + c[7] * v[1] + c[8] * v[2])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rotate_back(c, v):
     """``R^T v``, R row-major in ``c[0:9]``."""
     return (c[0] * v[0] + c[3] * v[1] + c[6] * v[2], c[1] * v[0] + c[4] * v[1] + c[7] * v[2],
             c[2] * v[0] + c[5] * v[1] + c[8] * v[2])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _relative_motion(c, g, e):
     """The pad centre's motion relative to the trunk in L0 (:func:`~hexapod_pin.kinematics.relative_foot_motion`):
     the position from the mount, the velocity and the acceleration."""
@@ -76,7 +78,7 @@ def _relative_motion(c, g, e):
     return d, v_l, a_l
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _leg_joints(legs, d, v, a):
     """:func:`~hexapod_pin.kinematics.leg_joints` of one foot: (cos psi, sin psi, dist, c23, s23, psi', phi',
     psi'', phi'') with ``phi = phi2 + phi3`` the tibia's downward elevation."""
@@ -113,7 +115,7 @@ def _leg_joints(legs, d, v, a):
     return cp, sp, dist, c23, s23, theta_dot, w23, theta_ddot, phi2_ddot + phi3_ddot
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _tibia_axis(c, j):
     """The tibia axis a and its two time derivatives in G0 (:func:`~hexapod_pin.kinematics.
     tibia_axis_components` relative to the trunk, carried to G0 with the trunk's rotation)."""
@@ -139,7 +141,7 @@ def _tibia_axis(c, j):
     return a, ad, add
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rim_offset(n, a, ad, add, radius):
     """:func:`~hexapod_pin.motion.rim_fixed_point.rim_offset_components` of one entry."""
     na, nad, nadd = _dot(n, a), _dot(n, ad), _dot(n, add)
@@ -162,7 +164,7 @@ def _rim_offset(n, a, ad, add, radius):
             (radius * edd[0], radius * edd[1], radius * edd[2]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _entry_map(c, g, e, legs, radius, offsets, rolling):
     """The per-entry part of the map at entry ``e``: the rim offsets o, o', o'' and the rolling velocity
     ``r = w x o - o'`` and its rate ``r' = w' x o + w x o' - o''`` written to ``offsets``, ``rolling``;
@@ -186,7 +188,7 @@ def _entry_map(c, g, e, legs, radius, offsets, rolling):
     return j[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _terrain_gradient(kind, terrain, x, y):
     if kind == PLANE:
         return terrain[1], terrain[2]
@@ -196,7 +198,7 @@ def _terrain_gradient(kind, terrain, x, y):
     return s * terrain[3], s * terrain[4]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _terrain_height(kind, terrain, x, y):
     """``h(x, y)`` [m]: plane (height, g_x, g_y), staircase (height, step height, start, breadth, steps),
     undulating (height, amplitude, wavenumber, u_x, u_y) (:class:`~hexapod_pin.terrain.Terrain`'s)."""
@@ -208,7 +210,7 @@ def _terrain_height(kind, terrain, x, y):
     return terrain[0] + terrain[1] * math.sin(terrain[2] * (x * terrain[3] + y * terrain[4]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _surface(kind, terrain, depth, xy, vxy, axy):
     """:func:`~hexapod_pin.motion.rim_fixed_point.surface_motion` of one point: z, z', z''."""
     gx, gy = _terrain_gradient(kind, terrain, xy[0], xy[1])
@@ -228,28 +230,28 @@ def _surface(kind, terrain, depth, xy, vxy, axy):
     return z, zd, zdd
 
 
-@numba.njit(cache=True)
-def _contacts(nominal, rolling, offsets, step, first, lead, kind, terrain, depth, contact, image):
-    """The contact points H (3 levels, 3, E): the nominal contact points moved by the rolled distance
-    (Hermite rule along each run from its touchdown instant) and the rolling velocity, on the surface;
-    the map's image ``H + o`` written to ``image``."""
-    rolled = np.zeros(3)
-    for e in range(nominal.shape[2]):
-        for i in range(2):
-            r, rd = rolling[0, i, e], rolling[1, i, e]
-            if first[e] == e:
-                rolled[i] = r * lead[e] - 0.5 * rd * (lead[e] * lead[e])
-            else:
-                h = step[e - 1]
-                rolled[i] += 0.5 * h * (rolling[0, i, e - 1] + r) + (h * h / 12.0) * (rolling[1, i, e - 1] - rd)
-        xy = (nominal[0, 0, e] + rolled[0], nominal[0, 1, e] + rolled[1])
-        vxy = (nominal[1, 0, e] + rolling[0, 0, e], nominal[1, 1, e] + rolling[0, 1, e])
-        axy = (nominal[2, 0, e] + rolling[1, 0, e], nominal[2, 1, e] + rolling[1, 1, e])
-        z = _surface(kind, terrain, depth, xy, vxy, axy)
-        for level, (px, py) in enumerate((xy, vxy, axy)):
-            contact[level, 0, e], contact[level, 1, e], contact[level, 2, e] = px, py, z[level]
-            for i in range(3):
-                image[level, i, e] = contact[level, i, e] + offsets[level, i, e]
+@numba.njit(cache=True, inline="always")
+def _contact_at(e, nominal, rolling, offsets, step, first, lead, kind, terrain, depth, rolled, contact, image):
+    """The contact point H (3 levels, 3) of entry ``e``: the nominal contact point moved by the rolled
+    distance (Hermite rule along its run from the touchdown instant, ``rolled`` (2, E) holding the
+    earlier entries' and written at ``e``) and the rolling velocity, on the surface; the map's image
+    ``H + o`` written to ``image``."""
+    for i in range(2):
+        r, rd = rolling[0, i, e], rolling[1, i, e]
+        if first[e] == e:
+            rolled[i, e] = r * lead[e] - 0.5 * rd * (lead[e] * lead[e])
+        else:
+            h = step[e - 1]
+            rolled[i, e] = rolled[i, e - 1] + (0.5 * h * (rolling[0, i, e - 1] + r)
+                                               + (h * h / 12.0) * (rolling[1, i, e - 1] - rd))
+    xy = (nominal[0, 0, e] + rolled[0, e], nominal[0, 1, e] + rolled[1, e])
+    vxy = (nominal[1, 0, e] + rolling[0, 0, e], nominal[1, 1, e] + rolling[0, 1, e])
+    axy = (nominal[2, 0, e] + rolling[1, 0, e], nominal[2, 1, e] + rolling[1, 1, e])
+    z = _surface(kind, terrain, depth, xy, vxy, axy)
+    for level, (px, py) in enumerate((xy, vxy, axy)):
+        contact[level, 0, e], contact[level, 1, e], contact[level, 2, e] = px, py, z[level]
+        for i in range(3):
+            image[level, i, e] = contact[level, i, e] + offsets[level, i, e]
 
 
 @numba.njit(cache=True)
@@ -302,7 +304,7 @@ def pseudo_solve(gram, rhs):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _sum_products(x, y):
     """``sum(x * y)`` over two (3, 3, E) arrays."""
     total = 0.0
@@ -353,35 +355,179 @@ def _anderson(g, image, scale, d_f, d_g, last, count):
     return count
 
 
+class _Problem(NamedTuple):
+    """The fixed point's data (:func:`fixed_point`'s arguments) and its work arrays."""
+
+    constants: np.ndarray
+    nominal: np.ndarray
+    step: np.ndarray
+    first: np.ndarray
+    lead: np.ndarray
+    legs: np.ndarray
+    radius: float
+    depth: float
+    kind: int
+    terrain: np.ndarray
+    tolerance: np.ndarray
+    offsets: np.ndarray
+    rolling: np.ndarray
+    rolled: np.ndarray
+    image: np.ndarray
+    contact: np.ndarray
+    dist: np.ndarray
+
+
+@numba.njit(cache=True, inline="always")
+def _out_of_reach(p, e):
+    return (p.dist[e] - p.legs[4] > 1e-12) or (p.legs[3] - p.dist[e] > 1e-12)
+
+
+@numba.njit(cache=True, inline="always")
+def _map_at(p, g, e):
+    """The map's image of entry ``e`` (the earlier entries of its run already mapped); False if out of reach."""
+    p.dist[e] = _entry_map(p.constants[e], g, e, p.legs, p.radius, p.offsets, p.rolling)
+    if _out_of_reach(p, e):
+        return False
+    _contact_at(e, p.nominal, p.rolling, p.offsets, p.step, p.first, p.lead, p.kind, p.terrain, p.depth, p.rolled,
+                p.contact, p.image)
+    return True
+
+
+@numba.njit(cache=True)
+def _whole_pass(p, g, change):
+    """The map's image of every entry (Jacobi: all at the iterate ``g``) and the largest change per level;
+    False if an entry is out of reach (all entries' distances computed first, as the numpy passes do)."""
+    size = g.shape[2]
+    out = False
+    for e in range(size):
+        p.dist[e] = _entry_map(p.constants[e], g, e, p.legs, p.radius, p.offsets, p.rolling)
+        out |= _out_of_reach(p, e)
+    if out:
+        return False
+    for e in range(size):
+        _contact_at(e, p.nominal, p.rolling, p.offsets, p.step, p.first, p.lead, p.kind, p.terrain, p.depth,
+                    p.rolled, p.contact, p.image)
+    for level in range(3):
+        change[level] = 0.0
+        for i in range(3):
+            for e in range(size):
+                change[level] = max(change[level], abs(p.image[level, i, e] - g[level, i, e]))
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _extrapolate(p, g, e):
+    """The start of entry ``e`` from the previous entries of its run: the Taylor step from the previous one,
+    with the jerk of the last two's accelerations where there are two (else the acceleration held)."""
+    h = p.step[e - 1]
+    two = p.first[e] < e - 1 and p.step[e - 2] > 0.0
+    for i in range(3):
+        a = g[2, i, e - 1]
+        j = (a - g[2, i, e - 2]) / p.step[e - 2] if two else 0.0
+        g[0, i, e] = g[0, i, e - 1] + h * (g[1, i, e - 1] + h * (0.5 * a + h * j / 6.0))
+        g[1, i, e] = g[1, i, e - 1] + h * (a + 0.5 * h * j)
+        g[2, i, e] = a + h * j
+
+
+@numba.njit(cache=True)
+def _solve_entry(p, g, e, max_iterations, work):
+    """Iterate entry ``e`` alone (the earlier entries of its run final) from ``g[..., e]`` until it changes
+    by less than :data:`_LOCAL_FRACTION` of the tolerances, in their units, each step extrapolated along
+    the last residual difference (Anderson with one difference: the secant step, which removes the local
+    map's one slow mode); ``work`` (5, 9) scratch; returns the entry maps evaluated, -1 if out of reach."""
+    x, y, d_f, last = work[0], work[1], work[2], work[3]
+    for evaluations in range(1, max_iterations + 1):
+        if not _map_at(p, g, e):
+            return -1
+        done = True
+        ff, fr = 0.0, 0.0
+        for level in range(3):
+            inv = 1.0 / p.tolerance[level]
+            for i in range(3):
+                k = 3 * level + i
+                x[k], y[k] = g[level, i, e] * inv, p.image[level, i, e] * inv
+                res = y[k] - x[k]
+                done &= abs(res) <= _LOCAL_FRACTION
+                d_f[k] = res - last[k]
+                last[k] = res
+                ff += d_f[k] * d_f[k]
+                fr += d_f[k] * res
+        if done:
+            g[:, :, e] = p.image[:, :, e]
+            return evaluations
+        # x_next = y - gamma (y - y_prev), gamma = (dF . f) / (dF . dF); y - y_prev = dF + (x - x_prev)
+        gamma = fr / ff if evaluations > 1 and ff > 0.0 else 0.0
+        for level in range(3):
+            for i in range(3):
+                k = 3 * level + i
+                step = y[k] - gamma * (d_f[k] + x[k] - work[4, k]) if evaluations > 1 else y[k]
+                work[4, k] = x[k]
+                g[level, i, e] = step * p.tolerance[level]
+    return max_iterations
+
+
+@numba.njit(cache=True)
+def _sweep(p, g, max_iterations):
+    """Forward substitution along the runs: the map of an entry depends on its own pad centre and, through
+    the rolled distance, on the earlier entries of its run only, so iterating each entry alone to its
+    fixed point in run order (the earlier ones final) solves the whole, with no run coupling left in the
+    local map (:func:`_solve_entry`, to a small part of the tolerances, so that what a run carries on,
+    the rolled distance, stays well inside them). ``g`` holds the first whole pass's image: an entry starts
+    from the Taylor step of the previous one (:func:`_extrapolate`), or from that image where this lands on
+    the other side of a nearly flat pad (the rim offset reversed against the first pass's: the whole-array
+    iteration's branch). Returns the entry maps evaluated, -1 if out of reach."""
+    evaluations = 0
+    work = np.zeros((5, 9))
+    first_image, first_offset = g.copy(), p.offsets[0].copy()
+    for e in range(g.shape[2]):
+        if p.first[e] != e:
+            _extrapolate(p, g, e)
+        done = _solve_entry(p, g, e, max_iterations, work)
+        if done < 0:
+            return -1
+        evaluations += done
+        o = p.offsets[0]
+        if p.first[e] != e and o[0, e] * first_offset[0, e] + o[1, e] * first_offset[1, e] \
+                + o[2, e] * first_offset[2, e] < 0.0:
+            g[:, :, e] = first_image[:, :, e]
+            done = _solve_entry(p, g, e, max_iterations, work)
+            if done < 0:
+                return -1
+            evaluations += done
+    return evaluations
+
+
 @numba.njit(cache=True)
 def fixed_point(g, constants, nominal, step, first, lead, legs, radius, depth, kind, terrain, tolerance,
                 max_iterations, anderson_depth, image, contact, dist, change):
     """Iterate the pad centres ``g`` (3 levels, 3, E; overwritten) to the map's fixed point: returns
-    (status, passes); ``image`` and ``contact`` (3, 3, E) the last image and contact points H, ``dist`` (E,)
-    the last iterate's femur-joint-to-foot distances, ``change`` (3,) the last changes. ``legs`` holds
+    (status, entry maps evaluated); ``image`` and ``contact`` (3, 3, E) the last image and contact points H,
+    ``dist`` (E,) the last iterate's femur-joint-to-foot distances, ``change`` (3,) the last changes. ``legs`` holds
     (l1, l2, l3, min reach, max reach) [m]; status :data:`OUT_OF_REACH` when an iterate leaves the reach by
-    more than 1e-12 m (:func:`~hexapod_pin.kinematics._check_reach`'s margin)."""
+    more than 1e-12 m (:func:`~hexapod_pin.kinematics._check_reach`'s margin). A whole pass at the start,
+    then the forward substitution along the runs (:func:`_sweep`), then whole passes, Anderson-accelerated,
+    until one changes the iterate by no more than the tolerances (the numpy passes' test)."""
     size = g.shape[2]
-    offsets, rolling = np.empty((3, 3, size)), np.empty((2, 3, size))
+    p = _Problem(constants, nominal, step, first, lead, legs, radius, depth, kind, terrain, tolerance,
+                 np.empty((3, 3, size)), np.empty((2, 3, size)), np.empty((2, size)), image, contact, dist)
     d_f, d_g = np.empty((anderson_depth, 3, 3, size)), np.empty((anderson_depth, 3, 3, size))
     last = np.empty((2, 3, 3, size))
-    count = -1
+    count, evaluations = -1, 0
     for iteration in range(max_iterations):
-        out = False
-        for e in range(size):
-            dist[e] = _entry_map(constants[e], g, e, legs, radius, offsets, rolling)
-            out |= (dist[e] - legs[4] > 1e-12) or (legs[3] - dist[e] > 1e-12)
-        if out:
-            return OUT_OF_REACH, iteration + 1
-        _contacts(nominal, rolling, offsets, step, first, lead, kind, terrain, depth, contact, image)
+        evaluations += size
+        if not _whole_pass(p, g, change):
+            return OUT_OF_REACH, evaluations
         done = True
         for level in range(3):
-            change[level] = 0.0
-            for i in range(3):
-                for e in range(size):
-                    change[level] = max(change[level], abs(image[level, i, e] - g[level, i, e]))
             done &= change[level] <= tolerance[level]
         if done:
-            return CONVERGED, iteration + 1
-        count = _anderson(g, image, tolerance, d_f, d_g, last, count)
-    return NOT_CONVERGED, max_iterations
+            return CONVERGED, evaluations
+        if iteration == 0:
+            g[...] = image
+            swept = _sweep(p, g, max_iterations)
+            if swept < 0:
+                return OUT_OF_REACH, evaluations
+            evaluations += swept
+        else:
+            count = _anderson(g, image, tolerance, d_f, d_g, last, count)
+    return NOT_CONVERGED, evaluations
