@@ -369,19 +369,18 @@ class TrunkPath:
         """Values (N,3), gradients (N,3,2) and Hessians (N,3,2,2) of (H, alpha, beta) at xy."""
         d = _STENCIL_STEP
         ex, ey = np.array([d, 0.0]), np.array([0.0, d])
-        f0 = self._fields(xy)
-        fxp, fxm = self._fields(xy + ex), self._fields(xy - ex)
-        fyp, fym = self._fields(xy + ey), self._fields(xy - ey)
-        fpp, fpm = self._fields(xy + ex + ey), self._fields(xy + ex - ey)
-        fmp, fmm = self._fields(xy - ex + ey), self._fields(xy - ex - ey)
+        # the nine stencil points in one evaluation of the fields (the same values, one set of numpy calls)
+        stencil = np.stack([xy, xy + ex, xy - ex, xy + ey, xy - ey, xy + ex + ey, xy + ex - ey, xy - ex + ey,
+                            xy - ex - ey])
+        h, g = self.terrain.trend(stencil)
+        alpha, beta = trend_attitude(np.asarray(g, dtype=float))
+        f0, fxp, fxm, fyp, fym, fpp, fpm, fmp, fmm = np.stack([np.asarray(h, dtype=float), alpha, beta], axis=-1)
         grad = np.stack([(fxp - fxm) / (2 * d), (fyp - fym) / (2 * d)], axis=-1)
         hxx = (fxp - 2 * f0 + fxm) / d**2
         hyy = (fyp - 2 * f0 + fym) / d**2
         hxy = (fpp - fpm - fmp + fmm) / (4 * d * d)
         hess = np.stack([np.stack([hxx, hxy], -1), np.stack([hxy, hyy], -1)], -2)
-        # exact analytic height gradient where available
-        _, g = self.terrain.trend(xy)
-        grad[:, 0, :] = np.asarray(g, dtype=float)
+        grad[:, 0, :] = np.asarray(g[0], dtype=float)  # exact analytic height gradient where available
         return f0, grad, hess
 
     # pose ---------------------------------------------------------------------------

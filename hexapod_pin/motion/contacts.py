@@ -58,6 +58,8 @@ class ContactSchedule:
     phases: list[list[Phase]]
     t_last: float
     landing_heights: np.ndarray
+    #: what later stages derive from the (complete, never changed) phases, by name (feet.phase_table's table)
+    derived: dict[str, object] = field(default_factory=dict, compare=False, repr=False)
 
     def real_time(self, g: np.ndarray) -> np.ndarray:
         """Real time [s] at gait times ``g`` [s]."""
@@ -97,13 +99,15 @@ def keep_off_edges(terrain: Terrain, xy: np.ndarray, direction: np.ndarray, marg
         return xy
     k = np.arange(1, 601) * 0.0005
     shifts = np.stack([k, -k], axis=-1).reshape(-1)  # +0.5, -0.5, +1.0, -1.0 ... mm
-    for i in np.flatnonzero(bad):
-        cand = xy[i] + shifts[:, None] * direction[i]
-        ok = np.asarray(terrain.distance_to_edge(cand)) >= margin
-        if not np.any(ok):
-            raise ParameterError("footholds.edge_margin", margin,
-                                 f"a margin leaving room on the treads (no foothold near {xy[i].tolist()})")
-        xy[i] = cand[int(np.argmax(ok))]
+    index = np.flatnonzero(bad)
+    cand = xy[index][:, None, :] + shifts[None, :, None] * direction[index][:, None, :]  # (m, shifts, 2)
+    ok = np.asarray(terrain.distance_to_edge(cand)) >= margin
+    room = np.any(ok, axis=1)
+    if not np.all(room):
+        i = int(index[np.argmin(room)])
+        raise ParameterError("footholds.edge_margin", margin,
+                             f"a margin leaving room on the treads (no foothold near {xy[i].tolist()})")
+    xy[index] = cand[np.arange(index.size), np.argmax(ok, axis=1)]
     return xy
 
 

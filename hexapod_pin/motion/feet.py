@@ -121,8 +121,13 @@ def swing_samples(scenario: Scenario, table: _PhaseTable, pid: np.ndarray, time:
 
 
 def phase_table(contacts: ContactSchedule, time: np.ndarray) -> tuple[_PhaseTable, np.ndarray]:
-    """Every leg's phases flattened, and the (N, n) phase index of each sample."""
-    table = _phase_table(contacts)
+    """Every leg's phases flattened (made once per schedule), and the (N, n) phase index of each sample."""
+    table = contacts.derived.get("phase_table")
+    if not isinstance(table, _PhaseTable):
+        table = _phase_table(contacts)
+        for array in table:
+            array.setflags(write=False)  # shared by every stage that asks
+        contacts.derived["phase_table"] = table
     return table, _phase_index(contacts, table, time)
 
 

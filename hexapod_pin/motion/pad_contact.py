@@ -136,10 +136,31 @@ def support_pad_centres(geometry: LegGeometry, pad: PadContact, terrain: Terrain
 _Anderson = Anderson  # the fixed point's accelerator, by its former name
 
 
-def _extrapolate(g: tuple[np.ndarray, ...], k: int, leg: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pad centre and velocity at ``t_k + dt`` from sample k (second-order Taylor)."""
+def _extrapolate(g: tuple[np.ndarray, ...], k: np.ndarray, leg: np.ndarray,
+                 dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pad centres and velocities (m, 3) at ``t_k + dt`` from samples k of legs ``leg`` (m,) (second-order
+    Taylor)."""
     p, v, a = (x[k, leg] for x in g)
+    dt = dt[:, None]
     return p + v * dt + 0.5 * a * dt * dt, v + a * dt
+
+
+def _support_neighbours(support: np.ndarray, time: np.ndarray, leg: np.ndarray, t_start: np.ndarray,
+                        t_end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per swing (legs ``leg``, real times ``t_start``..``t_end``), its leg's last support sample at or before
+    the lift-off and first at or after the touchdown (-1 where there is none)."""
+    before, after = np.full(leg.size, -1), np.full(leg.size, -1)
+    for i in np.unique(leg):
+        mine = np.flatnonzero(leg == i)
+        samples = np.flatnonzero(support[:, i])
+        if samples.size == 0:
+            continue
+        t = time[samples]
+        last = np.searchsorted(t, t_start[mine] + 1e-9, side="right") - 1
+        first = np.searchsorted(t, t_end[mine] - 1e-9, side="left")
+        before[mine] = np.where(last >= 0, samples[np.maximum(last, 0)], -1)
+        after[mine] = np.where(first < samples.size, samples[np.minimum(first, samples.size - 1)], -1)
+    return before, after
 
 
 def replan_swings(scenario: Scenario, contacts: ContactSchedule, terrain: Terrain, time: np.ndarray,
@@ -151,15 +172,16 @@ def replan_swings(scenario: Scenario, contacts: ContactSchedule, terrain: Terrai
     table, pid = phase_table(contacts, time)
     start, end, v0 = table.start_point.copy(), table.end_point.copy(), np.zeros_like(table.start_point)
     arrival = table.touchdown_velocity.copy()
-    for j in np.flatnonzero(~table.support):
-        leg = int(table.leg[j])
-        before = np.flatnonzero(feet.support[:, leg] & (time <= table.t_start[j] + 1e-9))
-        after = np.flatnonzero(feet.support[:, leg] & (time >= table.t_end[j] - 1e-9))
-        if before.size:
-            start[j], v0[j] = _extrapolate(g, int(before[-1]), leg, table.t_start[j] - time[before[-1]])
-        if after.size:
-            end[j], centre_velocity = _extrapolate(g, int(after[0]), leg, table.t_end[j] - time[after[0]])
-            arrival[j] += centre_velocity  # the velocity jumps by the touchdown event's velocity
+    j = np.flatnonzero(~table.support)
+    legs = table.leg[j]
+    before, after = _support_neighbours(feet.support, time, legs, table.t_start[j], table.t_end[j])
+    has = before >= 0
+    k = before[has]
+    start[j[has]], v0[j[has]] = _extrapolate(g, k, legs[has], table.t_start[j[has]] - time[k])
+    has = after >= 0
+    k = after[has]
+    end[j[has]], centre_velocity = _extrapolate(g, k, legs[has], table.t_end[j[has]] - time[k])
+    arrival[j[has]] += centre_velocity  # the velocity jumps by the touchdown event's velocity
     swings = ~table.support
     apex = table.apex_z.copy()
     apex[swings] = swing_apexes(terrain, start[swings], end[swings], scenario.swing)

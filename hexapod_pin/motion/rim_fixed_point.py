@@ -359,12 +359,17 @@ def kernel_terrain(terrain: Terrain) -> tuple[int, np.ndarray] | None:
     return None
 
 
-def _packed_constants(c: _Constants) -> np.ndarray:
-    """The kernel's per-entry constants (E, 36) (:data:`~hexapod_pin.motion.rim_kernel.CONSTANT_ROWS`)."""
-    size = c.position.shape[1]
-    rows = np.concatenate([c.rotation.reshape(9, size), c.position, c.velocity, c.acceleration, c.omega,
-                           c.omega_dot, c.normal, c.omega_local, c.omega_dot_local, c.mount])
-    return np.ascontiguousarray(rows.T)
+def _packed_constants(geometry: LegGeometry, trunk: TrunkState, entries: SupportEntries,
+                      normal: np.ndarray) -> np.ndarray:
+    """The kernel's per-entry constants (E, 36) (:data:`~hexapod_pin.motion.rim_kernel.CONSTANT_ROWS`): what
+    :class:`_Constants` holds, one row per entry, the rotation row-major."""
+    k, leg = entries.sample, entries.leg
+    rotation = trunk.rotation[k]
+    omega, omega_dot = trunk.angular_velocity[k], trunk.angular_acceleration[k]
+    local = np.matmul(np.stack([omega, omega_dot], axis=1), rotation)  # rows R^T w: (E, 2, 3)
+    return np.concatenate([rotation.reshape(-1, 9), trunk.position[k], trunk.velocity[k], trunk.acceleration[k],
+                           omega, omega_dot, normal[k, leg], local[:, 0], local[:, 1],
+                           geometry.mount_in_trunk[leg]], axis=1)
 
 
 def _require_finite(name: str, x: np.ndarray) -> None:
@@ -372,14 +377,14 @@ def _require_finite(name: str, x: np.ndarray) -> None:
         raise KinematicsError(f"pad-rim contact: non-finite {name} on the support entries")
 
 
-def _solve_compiled(problem: RimProblem, terrain: tuple[int, np.ndarray], c: _Constants, nominal: np.ndarray,
+def _solve_compiled(problem: RimProblem, terrain: tuple[int, np.ndarray], nominal: np.ndarray,
                     g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`solve_pad_centres`' iteration in the compiled kernel (inputs checked here, errors raised
     here from its status)."""
     from hexapod_pin.motion import rim_kernel
 
     entries, geometry = problem.entries, problem.geometry
-    constants = _packed_constants(c)
+    constants = _packed_constants(geometry, problem.trunk, entries, problem.normal)
     size = entries.size
     for name, x in (("trunk motion or terrain normal", constants), ("nominal feet", nominal),
                     ("pad-centre start", g)):
@@ -420,10 +425,10 @@ def solve_pad_centres(problem: RimProblem, start: np.ndarray, *,
     (tests/test_pad_contact.py)."""
     entries = problem.entries
     terrain = kernel_terrain(problem.terrain) if compiled else None
-    c = _constants(problem.geometry, problem.trunk, entries, problem.normal)
     nominal = np.stack([np.ascontiguousarray(x[entries.sample, entries.leg].T) for x in problem.feet])
     if terrain is not None:  # its forward substitution starts each entry from the previous one: no coarse start
-        return _solve_compiled(problem, terrain, c, nominal, start)
+        return _solve_compiled(problem, terrain, nominal, start)
+    c = _constants(problem.geometry, problem.trunk, entries, problem.normal)
     g = _coarse_start(problem, start, compiled)
     scale = np.array(TOLERANCE)[:, None, None]
     accelerate = Anderson(ANDERSON_DEPTH)
