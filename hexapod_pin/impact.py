@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from hexapod_pin.contact.landing import LandingSolution, integrate_landings
+from hexapod_pin.contact.landing import LandingFigures, LandingSolution, integrate_landings
 from hexapod_pin.contact.touchdown import loading_time_constants
 from hexapod_pin.errors import ParameterError
 from hexapod_pin.model.robot import LeggedRobot
@@ -135,59 +135,6 @@ def settling_time(inverse_mass: np.ndarray, static: np.ndarray, contact: Contact
     return float(np.clip(10.0 * max(taus.max(initial=0.0), 0.0), 1e-3, MAX_HORIZON))
 
 
-class _Figures(NamedTuple):
-    peak_forces: np.ndarray
-    peak_times: np.ndarray
-    durations: np.ndarray
-    end: float
-
-
-def _figures(landing: LandingSolution) -> _Figures:
-    """Peaks, full widths at half maximum and the end of the spikes (1 % of each peak) of F - F_static,
-    read from the collocation polynomials on :data:`DENSE_POINTS` points per step."""
-    t = landing.time
-    frac = np.arange(DENSE_POINTS) / DENSE_POINTS
-    fine = np.append((t[:-1, None] + np.diff(t)[:, None] * frac).ravel(), t[-1])
-    excess = landing.force_at(fine) - landing.static_loads
-    peak_index = np.argmax(excess, axis=0)
-    feet = np.arange(excess.shape[1])
-    step_of_peak = np.minimum(np.searchsorted(t, fine[peak_index], side="right") - 1, t.size - 2)
-    peak_times, peaks = _refine_peaks(landing, fine[peak_index], (t[step_of_peak + 1] - t[step_of_peak]) / DENSE_POINTS)
-    peaks = np.maximum(peaks, excess[peak_index, feet]).clip(min=0.0)
-    durations = np.zeros(feet.size)
-    end = 0.0
-    for i in feet[peaks > 0.0]:
-        above = np.flatnonzero(excess[:, i] >= 0.5 * peaks[i])
-        durations[i] = _crossing(fine, excess[:, i], 0.5 * peaks[i], above[-1]) - _crossing(
-            fine, excess[:, i], 0.5 * peaks[i], above[0] - 1)
-        end = max(end, float(fine[np.flatnonzero(excess[:, i] >= 0.01 * peaks[i])[-1]]))
-    return _Figures(peaks, peak_times, durations, end)
-
-
-def _refine_peaks(
-    landing: LandingSolution, centres: np.ndarray, spacing: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each foot's peak time [s] and peak of F - F_static [N] near ``centres`` (k,), sampled ``spacing``
-    (k,) [s] apart: two rounds of 33 points across +-spacing of the best point so far (1/256 of it)."""
-    feet = np.arange(centres.size)
-    times, half = centres.astype(float), np.asarray(spacing, dtype=float)
-    for _ in range(2):
-        grid = np.clip(times[:, None] + half[:, None] * np.linspace(-1.0, 1.0, 33), 0.0, landing.time[-1])
-        excess = landing.force_at(grid.ravel()).reshape(centres.size, 33, centres.size)[feet, :, feet]
-        times = grid[feet, np.argmax(excess, axis=1)]
-        half /= 16.0
-    peaks = landing.force_at(times)[feet, feet] - landing.static_loads
-    return times, peaks
-
-
-def _crossing(time: np.ndarray, values: np.ndarray, level: float, i: int) -> float:
-    """Time where ``values`` crosses ``level`` between samples i and i + 1 (linear), clipped to the ends."""
-    if i < 0 or i + 1 >= time.size:
-        return float(time[max(min(i, time.size - 1), 0)])
-    a, b = values[i], values[i + 1]
-    return float(time[i] + (level - a) / (b - a) * (time[i + 1] - time[i]))
-
-
 def _sub_grid(peak_times: np.ndarray, t_end: float) -> np.ndarray:
     """IMPACT_SAMPLES increasing offsets [s] in [0, t_end]: 0, every foot's peak time, and a geometric
     spread (the spikes rise within tens of microseconds and decay over a millisecond)."""
@@ -204,7 +151,7 @@ class ResolvedLanding(NamedTuple):
     (the force beyond the static load, ``max(F - F_static, 0)``)."""
 
     landing: LandingSolution
-    figures: _Figures
+    figures: LandingFigures
     offsets: np.ndarray
     forces: np.ndarray
 
@@ -234,9 +181,10 @@ def resolve_landings(
         horizons = np.array([settling_time(inverse_masses[i], statics[i], contact) for i in group])
         landings = integrate_landings(np.array([inverse_masses[i] for i in group]),
                                       np.array([speeds[i] for i in group]), np.array([statics[i] for i in group]),
-                                      contact, horizons, rtol=IMPACT_RTOL)
+                                      contact, horizons, rtol=IMPACT_RTOL, figure_points=DENSE_POINTS)
         for i, landing in zip(group, landings):
-            figures = _figures(landing)
+            figures = landing.figures
+            assert figures is not None
             end = min(max(figures.end, 1e-6), 0.999 * ends[i])
             offsets = _sub_grid(np.minimum(figures.peak_times, end), end)
             out[i] = ResolvedLanding(landing, figures, offsets, np.maximum(landing.force_at(offsets) - statics[i], 0.0))

@@ -7,8 +7,16 @@ import pinocchio as pin
 import pytest
 
 from hexapod_pin.contact import simulate_touchdown
-from hexapod_pin.contact.landing import integrate_landing
-from hexapod_pin.impact import IMPACT_RTOL, Landing, _locked_robot, settling_time, touchdown_impact, touchdown_impacts
+from hexapod_pin.contact.landing import LandingFigures, LandingSolution, integrate_landing, integrate_landings
+from hexapod_pin.impact import (
+    DENSE_POINTS,
+    IMPACT_RTOL,
+    Landing,
+    _locked_robot,
+    settling_time,
+    touchdown_impact,
+    touchdown_impacts,
+)
 from hexapod_pin.model.robot import LeggedRobot
 from hexapod_pin.params import GRAVITY, load_robot_params
 
@@ -90,3 +98,65 @@ def test_sub_grid_stays_before_the_next_plan_sample() -> None:
     assert np.all(np.diff(capped.offsets) > 0)
     np.testing.assert_allclose(capped.forces.max(axis=0), capped.peak_forces)
     np.testing.assert_allclose(capped.impulses, free.impulses, rtol=1e-12)  # the integration is the same
+
+
+def _numpy_figures(landing: LandingSolution) -> LandingFigures:
+    """The figures as numpy read them before the kernel (impact.py at dbc2a1c, verbatim but the names):
+    peaks, FWHM durations and the 1 % end of F - F_static on DENSE_POINTS points per step of the
+    collocation polynomials (``LandingSolution.force_at``), each peak refined in two rounds of 33 points."""
+    t = landing.time
+    frac = np.arange(DENSE_POINTS) / DENSE_POINTS
+    fine = np.append((t[:-1, None] + np.diff(t)[:, None] * frac).ravel(), t[-1])
+    excess = landing.force_at(fine) - landing.static_loads
+    peak_index = np.argmax(excess, axis=0)
+    feet = np.arange(excess.shape[1])
+    step_of_peak = np.minimum(np.searchsorted(t, fine[peak_index], side="right") - 1, t.size - 2)
+    times, half = fine[peak_index], (t[step_of_peak + 1] - t[step_of_peak]) / DENSE_POINTS
+    for _ in range(2):
+        grid = np.clip(times[:, None] + half[:, None] * np.linspace(-1.0, 1.0, 33), 0.0, landing.time[-1])
+        refined = landing.force_at(grid.ravel()).reshape(feet.size, 33, feet.size)[feet, :, feet]
+        times = grid[feet, np.argmax(refined, axis=1)]
+        half = half / 16.0
+    peaks = np.maximum(landing.force_at(times)[feet, feet] - landing.static_loads, excess[peak_index, feet]).clip(0.0)
+    durations = np.zeros(feet.size)
+    end = 0.0
+    for i in feet[peaks > 0.0]:
+        above = np.flatnonzero(excess[:, i] >= 0.5 * peaks[i])
+        durations[i] = (_crossing(fine, excess[:, i], 0.5 * peaks[i], above[-1])
+                        - _crossing(fine, excess[:, i], 0.5 * peaks[i], above[0] - 1))
+        end = max(end, float(fine[np.flatnonzero(excess[:, i] >= 0.01 * peaks[i])[-1]]))
+    return LandingFigures(peaks, times, durations, end)
+
+
+def _crossing(time: np.ndarray, values: np.ndarray, level: float, i: int) -> float:
+    if i < 0 or i + 1 >= time.size:
+        return float(time[max(min(i, time.size - 1), 0)])
+    a, b = values[i], values[i + 1]
+    return float(time[i] + (level - a) / (b - a) * (time[i + 1] - time[i]))
+
+
+def test_kernel_figures_are_numpys_reading_of_the_polynomials() -> None:
+    """Peaks, peak times, FWHM durations and the spikes' end read in the kernel equal numpy's reading of the
+    same collocation polynomials to rounding: a Case I-like tripod, an uncoupled one, a lone foot and a foot
+    without static load; a reading on 4 points per step differs by more than rounding (negative control)."""
+    w = np.linalg.inv(np.array([[0.57563, 0.03467, -0.1599], [0.03467, 1.96396, 1.33419],
+                                [-0.1599, 1.33419, 1.74249]]))
+    cases = [(w, np.full(3, 0.05), np.array([4.319, 33.305, 29.705])),
+             (np.diag(np.diag(w)), np.array([0.02, 0.08, 0.04]), np.array([20.0, 20.0, 25.0])),
+             (np.array([[1.0 / 2.2]]), np.array([0.1]), np.array([2.2 * GRAVITY])),
+             (np.array([[1.0 / 0.6]]), np.array([0.05]), np.array([0.0]))]
+    readings = []
+    for w_i, v_i, s_i in cases:
+        (landing,) = integrate_landings(w_i[None], v_i[None], s_i[None], PARAMS.contact,
+                                        settling_time(w_i, s_i, PARAMS.contact), rtol=IMPACT_RTOL,
+                                        figure_points=DENSE_POINTS)
+        assert landing.figures is not None
+        readings.append(_numpy_figures(landing))
+        for name, value in zip(LandingFigures._fields, landing.figures):
+            np.testing.assert_allclose(value, getattr(readings[-1], name), rtol=1e-12, atol=0.0, err_msg=name)
+        assert np.all(landing.figures.peak_forces > 0.0) and landing.figures.end > 0.0
+    w_0, v_0, s_0 = cases[0]
+    (coarse,) = integrate_landings(w_0[None], v_0[None], s_0[None], PARAMS.contact,
+                                   settling_time(w_0, s_0, PARAMS.contact), rtol=IMPACT_RTOL, figure_points=4)
+    assert coarse.figures is not None
+    assert not np.allclose(coarse.figures.durations, readings[0].durations, rtol=1e-12, atol=0.0)

@@ -34,7 +34,23 @@ import numpy as np
 from hexapod_pin.contact.normal import ContactLaw, check_contact_law, hunt_crossley, hunt_crossley_force
 from hexapod_pin.errors import ParameterError, SolverError
 
-__all__ = ["LandingSolution", "integrate_landing", "integrate_landings"]
+__all__ = ["LandingFigures", "LandingSolution", "integrate_landing", "integrate_landings"]
+
+
+class LandingFigures(NamedTuple):
+    """The spike of the force beyond the static load, ``F - F_static``, per foot (k,), read in the kernel from
+    the collocation polynomials on ``figure_points`` points per step (:func:`integrate_landings`).
+
+    ``peak_forces`` [N] (>= 0) and ``peak_times`` [s], each peak refined on the polynomial (two rounds of 33
+    points across the neighbouring samples, to 1/256 of their spacing); ``durations`` [s] the full widths
+    at half maximum (linear crossings between the samples); ``end`` [s] the last sample where some foot's
+    ``F - F_static`` is at least 1 % of its peak (the end of the spikes).
+    """
+
+    peak_forces: np.ndarray
+    peak_times: np.ndarray
+    durations: np.ndarray
+    end: float
 
 
 class LandingSolution(NamedTuple):
@@ -43,7 +59,7 @@ class LandingSolution(NamedTuple):
     ``time`` (m + 1,) step ends from 0 [s]; ``penetration``, ``penetration_rate``, ``force``
     (m + 1, k) [m, m/s, N] there; ``dense`` (m, 2k, 3) the steps' collocation polynomials
     (:meth:`state_at`); ``inverse_mass`` W (k, k) [1/kg], ``static_loads`` (k,) [N],
-    ``touchdown_speeds`` (k,) [m/s]; ``contact`` the law.
+    ``touchdown_speeds`` (k,) [m/s]; ``contact`` the law; ``figures`` the spike's figures (None unless asked).
     """
 
     time: np.ndarray
@@ -55,6 +71,7 @@ class LandingSolution(NamedTuple):
     static_loads: np.ndarray
     touchdown_speeds: np.ndarray
     contact: ContactLaw
+    figures: LandingFigures | None = None
 
     def state_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(penetration, rate), each (len(times), k), from the collocation polynomials."""
@@ -117,13 +134,15 @@ def integrate_landings(
     atol_penetration: float | None = None,
     atol_rate: float | None = None,
     separation: float | None = None,
+    figure_points: int = 0,
 ) -> list[LandingSolution]:
     """E independent landings of k feet each, in one call of the compiled kernel, each on its own steps
     (its result is the one :func:`integrate_landing` gives it alone). ``inverse_masses`` (E, k, k),
     ``touchdown_speeds`` and ``static_loads`` (E, k), ``horizon`` [s] one for all or (E,) one each; the
     rest as :func:`integrate_landing` (``atol_rate`` defaults to ``rtol`` times each event's largest
     touchdown speed). ``separation`` [m]: end a landing early, at the instant all its feet are that far
-    out of the ground again (a rebound), found on the collocation polynomial.
+    out of the ground again (a rebound), found on the collocation polynomial. ``figure_points`` > 0: each
+    solution carries its :class:`LandingFigures`, read on that many points per step.
 
     Raises :class:`ParameterError` for inputs of the wrong shape, not finite or out of range (checked
     before the kernel), :class:`SolverError` if a landing's step size collapses.
@@ -133,9 +152,12 @@ def integrate_landings(
     inputs = _checked(inverse_masses, touchdown_speeds, static_loads, contact, horizon, rtol, atol_penetration,
                       atol_rate, separation)
     w, v0, static = inputs.inverse_masses, inputs.touchdown_speeds, inputs.static_loads
-    status, reached, offsets, times, states, dense = landing_kernel.integrate_events(
-        w, v0, static, inputs.horizons, inputs.law, inputs.rtol, inputs.atol_penetration, inputs.atol_rates,
-        inputs.separation)
+    if isinstance(figure_points, bool) or not isinstance(figure_points, int | np.integer) or figure_points < 0:
+        raise ParameterError("figure_points", figure_points, "a non-negative number of points per step")
+    status, reached, offsets, times, states, dense, peaks, peak_times, durations, ends = (
+        landing_kernel.integrate_events(w, v0, static, inputs.horizons, inputs.law, inputs.rtol,
+                                        inputs.atol_penetration, inputs.atol_rates, inputs.separation,
+                                        int(figure_points)))
     for failed in np.flatnonzero(status != landing_kernel.OK):
         why = " (the Newton iteration does not converge)" if status[failed] == landing_kernel.NO_CONVERGENCE else ""
         raise SolverError(f"landing integration: step size collapsed at t = {reached[failed]:.3g} s{why}")
@@ -147,7 +169,8 @@ def integrate_landings(
         out.append(LandingSolution(time=times[rows], penetration=states[rows, :k], penetration_rate=states[rows, k:],
                                    force=force[rows], dense=dense[int(offsets[e]) : int(offsets[e + 1]) - 1],
                                    inverse_mass=w[e], static_loads=static[e], touchdown_speeds=v0[e],
-                                   contact=contact))
+                                   contact=contact, figures=LandingFigures(peaks[e], peak_times[e], durations[e],
+                                                                           float(ends[e])) if figure_points else None))
     return out
 
 

@@ -404,17 +404,122 @@ def _integrate_one(w: np.ndarray, v0: np.ndarray, static: np.ndarray, horizon: f
 
 
 @numba.njit(cache=True)
+def _force_at(times: np.ndarray, states: np.ndarray, dense: np.ndarray, t: float, foot: int,
+              law: np.ndarray) -> float:
+    """The law's force [N] on ``foot`` at time ``t`` [s] (clipped to the steps) of one landing's step ends
+    ``times`` (m + 1,), ``states`` and polynomials ``dense`` (the operations of ``LandingSolution.force_at``)."""
+    m = times.size - 1
+    t = min(max(t, 0.0), times[m])
+    lo, hi = 0, m + 1  # searchsorted(times, t, "right"): the first index with times[index] > t
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if times[mid] <= t:
+            lo = mid + 1
+        else:
+            hi = mid
+    step = min(max(lo - 1, 0), m - 1)
+    t0 = times[step]
+    s = (t - t0) / (times[step + 1] - t0)
+    p1, p2 = s, s * s
+    p3 = p2 * s
+    k = states.shape[1] // 2
+    q, r = dense[step, foot], dense[step, k + foot]
+    x = states[step, foot] + ((q[0] * p1 + q[1] * p2) + q[2] * p3)
+    v = states[step, k + foot] + ((r[0] * p1 + r[1] * p2) + r[2] * p3)
+    return _law(x, v, law)[0]
+
+
+@numba.njit(cache=True)
+def _peak(times: np.ndarray, states: np.ndarray, dense: np.ndarray, foot: int, centre: float, spacing: float,
+          law: np.ndarray) -> tuple[float, float]:
+    """(time [s], force [N]) of a foot's force peak near ``centre``, sampled ``spacing`` apart: two rounds of 33
+    points across +-spacing of the best point so far (1/256 of it)."""
+    best, half = centre, spacing
+    for _ in range(2):
+        middle, top, at = best, -math.inf, best
+        for j in range(33):
+            t = min(max(middle + half * (j * 0.0625 - 1.0), 0.0), times[times.size - 1])
+            f = _force_at(times, states, dense, t, foot, law)
+            if f > top:
+                top, at = f, t
+        best = at
+        half /= 16.0
+    return best, _force_at(times, states, dense, best, foot, law)
+
+
+@numba.njit(cache=True)
+def _crossing(fine: np.ndarray, values: np.ndarray, level: float, i: int) -> float:
+    """Time where ``values`` crosses ``level`` between samples i and i + 1 (linear), clipped to the ends."""
+    if i < 0 or i + 1 >= fine.size:
+        return fine[max(min(i, fine.size - 1), 0)]
+    a, b = values[i], values[i + 1]
+    return fine[i] + (level - a) / (b - a) * (fine[i + 1] - fine[i])
+
+
+@numba.njit(cache=True)
+def _figures(times: np.ndarray, states: np.ndarray, dense: np.ndarray, static: np.ndarray, law: np.ndarray,
+             points: int, peaks: np.ndarray, peak_times: np.ndarray, durations: np.ndarray) -> float:
+    """One landing's peaks of ``F - F_static`` [N] (>= 0), their times [s] and full widths at half maximum [s]
+    per foot (into the arrays), and the end of the spikes (1 % of each peak) [s] returned; read from the
+    polynomials on ``points`` points per step, each peak refined on them (:func:`_peak`)."""
+    m, k = times.size - 1, static.size
+    fine = np.empty(m * points + 1)
+    for j in range(m):
+        span = times[j + 1] - times[j]
+        for q in range(points):
+            fine[j * points + q] = times[j] + span * (q / points)
+    fine[m * points] = times[m]
+    excess = np.empty(fine.size)
+    end = 0.0
+    for i in range(k):
+        best = 0
+        for n in range(fine.size):
+            excess[n] = _force_at(times, states, dense, fine[n], i, law) - static[i]
+            if excess[n] > excess[best]:
+                best = n
+        lo, hi = 0, m + 1  # the step of the best sample (searchsorted "right" - 1, at most m - 1)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if times[mid] <= fine[best]:
+                lo = mid + 1
+            else:
+                hi = mid
+        step = min(lo - 1, m - 1)
+        peak_times[i], force = _peak(times, states, dense, i, fine[best], (times[step + 1] - times[step]) / points,
+                                     law)
+        peaks[i] = max(max(force - static[i], excess[best]), 0.0)
+        durations[i] = 0.0
+        if peaks[i] > 0.0:
+            first, last, tail = -1, -1, -1
+            for n in range(fine.size):
+                if excess[n] >= 0.5 * peaks[i]:
+                    last = n
+                    if first < 0:
+                        first = n
+                if excess[n] >= 0.01 * peaks[i]:
+                    tail = n
+            if first >= 0:
+                durations[i] = (_crossing(fine, excess, 0.5 * peaks[i], last)
+                                - _crossing(fine, excess, 0.5 * peaks[i], first - 1))
+            if tail >= 0:
+                end = max(end, fine[tail])
+    return end
+
+
+@numba.njit(cache=True)
 def integrate_events(inverse_masses: np.ndarray, touchdown_speeds: np.ndarray, static_loads: np.ndarray,
                      horizons: np.ndarray, law: np.ndarray, rtol: float, atol_x: float, atol_v: np.ndarray,
-                     separation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                 np.ndarray]:
+                     separation: float, figure_points: int) -> tuple:
     """E landings of k feet, each on its own steps (validated inputs): ``inverse_masses`` (E, k, k) [1/kg],
     ``touchdown_speeds``, ``static_loads`` (E, k) [m/s, N], ``horizons`` (E,) [s], ``law`` = (K, e, C_max, p),
-    absolute tolerances ``atol_x`` [m] and ``atol_v`` (E,) [m/s], ``separation`` [m] (< 0: none).
+    absolute tolerances ``atol_x`` [m] and ``atol_v`` (E,) [m/s], ``separation`` [m] (< 0: none); with
+    ``figure_points`` > 0 each landing's figures are read on that many points per step (:func:`_figures`).
 
     Returns (status (E,), time reached (E,) [s], row offsets (E + 1,), times (N,) [s], states (N, 2k),
-    dense (N, 2k, 3)): landing e's step ends are rows ``offsets[e]:offsets[e + 1]`` of times and states,
-    its steps' collocation polynomials the same rows of dense but the last.
+    dense (N, 2k, 3), peaks, peak times, durations (E, k) [N, s, s], ends of the spikes (E,) [s]): landing
+    e's step ends are rows ``offsets[e]:offsets[e + 1]`` of times and states, its steps' collocation
+    polynomials the same rows of dense but the last (figures of a failed landing, or without
+    ``figure_points``: zeros).
     """
     n_events, k = touchdown_speeds.shape
     status, reached = np.zeros(n_events, np.int64), np.zeros(n_events)
@@ -426,5 +531,13 @@ def integrate_events(inverse_masses: np.ndarray, touchdown_speeds: np.ndarray, s
             inverse_masses[e], touchdown_speeds[e], static_loads[e], horizons[e], law, rtol, atol_x, atol_v[e],
             separation, times, states, dense, offsets[e])
         offsets[e + 1] = offsets[e] + rows
-    end = offsets[n_events]
-    return status, reached, offsets, times[:end].copy(), states[:end].copy(), dense[:end].copy()
+    peaks, peak_times, durations, ends = np.zeros((n_events, k)), np.zeros((n_events, k)), np.zeros((n_events, k)), \
+        np.zeros(n_events)
+    for e in range(n_events):
+        if figure_points > 0 and status[e] == OK:
+            a, b = offsets[e], offsets[e + 1]
+            ends[e] = _figures(times[a:b], states[a:b], dense[a:b], static_loads[e], law, figure_points, peaks[e],
+                               peak_times[e], durations[e])
+    last = offsets[n_events]
+    return (status, reached, offsets, times[:last].copy(), states[:last].copy(), dense[:last].copy(), peaks,
+            peak_times, durations, ends)
