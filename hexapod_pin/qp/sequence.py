@@ -8,7 +8,10 @@ b_eq`` by one :func:`~hexapod_pin.dynamics.linear_structure` call) and
 over a leading batch axis). Only the backend calls remain per sample, in time order, each on the warm
 solver of its pattern's workspace (the one :meth:`ForceDistributionQP.solve` uses), so every solver
 sees the same problems in the same order as in the per-sample loop; torques and the torque-limit
-check are vectorised after the chunk.
+check are vectorised after the chunk. A solver that guesses its last answer's active set
+(:mod:`hexapod_pin.qp.active_set`) gets the KKT points of a window of the group's samples on that set
+from one batched solve, and is called only where a point does not check out (the per-sample loop's
+decisions: the same checks on the same problems).
 
 :func:`solve_sequence_reference` is the per-sample loop (``Dynamics.step`` + ``ForceDistributionQP.solve``)
 it replaces; the tests hold the two equal. A sample the backend does not solve goes through the same
@@ -20,6 +23,7 @@ solved again by the reference loop on fresh workspaces, so the result is always 
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -27,6 +31,7 @@ import numpy as np
 
 from hexapod_pin.dynamics import Dynamics, DynamicsBatch
 from hexapod_pin.errors import InfeasibleError, ParameterError, SolverError
+from hexapod_pin.qp.active_set import ActiveSetPoints, solve_on_active_set
 from hexapod_pin.qp.force_qp import ForceDistributionQP, Solution
 from hexapod_pin.qp.pattern import StepInputs
 from hexapod_pin.qp.problem import QPProblem
@@ -34,6 +39,9 @@ from hexapod_pin.qp.workspace import Workspace
 
 #: samples per chunk: bounds the batch buffers (~1 MB per 512 tripod samples)
 CHUNK = 512
+#: samples of a group whose KKT points on one active set are solved at once: the first window after a
+#: change of the guess, doubled while the guess holds up to the largest
+GUESS_WINDOW, GUESS_WINDOW_MAX = 8, 256
 
 
 class SequenceInputs(NamedTuple):
@@ -164,7 +172,7 @@ class _Group:
     def __init__(self, ws: Workspace, dyn: DynamicsBatch, inputs: StepInputs, index: np.ndarray) -> None:
         self.ws, self.dyn, self.inputs, self.index = ws, dyn, inputs, index
         self.solver = ws.solver
-        buf = ws.fill_batch(inputs)
+        buf = self.buf = ws.fill_batch(inputs)
         spans, ns = ws.spans, buf.n_scaled
         self.problems = [QPProblem(h, g, a, b, c, lo, up, ns, spans)
                          for h, g, a, b, c, lo, up in zip(buf.H, buf.g, buf.A, buf.b, buf.C, buf.l, buf.u)]  # fmt: skip
@@ -172,6 +180,23 @@ class _Group:
         self.stacked = list(zip(buf.M, buf.BL[:, 0], buf.BL[:, 1]))
         self.x = np.zeros((len(index), ws.n))  # the backend's answers (scaled)
         self.done = np.zeros(len(index), dtype=bool)  # stored by the recovery path
+        # KKT points of samples start:stop on the active set `side`, with their share of the wall time [s]
+        self.window: tuple[np.ndarray, int, int, ActiveSetPoints, float] | None = None
+        self.window_len = GUESS_WINDOW
+
+    def guess(self, i: int, side: np.ndarray) -> tuple[ActiveSetPoints, int, float]:
+        """Sample ``i``'s KKT point on the active set ``side`` (its window's points, the position, the time share)."""
+        w = self.window
+        if w is not None and w[1] <= i < w[2] and (w[0] is side or np.array_equal(w[0], side)):
+            return w[3], i - w[1], w[4]
+        held = w is not None and i == w[2] and np.array_equal(w[0], side)
+        self.window_len = min(2 * self.window_len, GUESS_WINDOW_MAX) if held else GUESS_WINDOW
+        stop = min(len(self.index), i + self.window_len)
+        b, t0 = self.buf, time.perf_counter()
+        sl = slice(i, stop)
+        points = solve_on_active_set(b.H[sl], b.g[sl], b.A[sl], b.b[sl], b.C[sl], b.l[sl], b.u[sl], side)
+        self.window = (side, i, stop, points, (time.perf_counter() - t0) / (stop - i))
+        return points, 0, self.window[4]
 
     def recover(self, qp: ForceDistributionQP, i: int, res: object, relax: bool, k: int) -> Solution:
         """Sample ``i`` the backend did not solve: the per-sample recovery on the workspace's own buffers."""
@@ -244,9 +269,15 @@ class _Chunk:
                     continue
                 group, i = slot
                 solver = group.solver
-                if solver.stacked_rows:
-                    solver.bind(*group.stacked[i], ready=True)
-                res = solver.solve(group.problems[i])
+                res = None
+                if solver.active is not None:  # the last answer's active set first (qp.active_set)
+                    points, j, dt = group.guess(i, solver.active)
+                    if points.ok[j]:
+                        res = solver.accept(points, j, dt)
+                if res is None:
+                    if solver.stacked_rows:
+                        solver.bind(*group.stacked[i], ready=True)
+                    res = solver.solve_backend(group.problems[i])
                 out.iterations[k] = res.iterations
                 out.solve_time[k] = res.solve_time
                 if res.solved:

@@ -44,6 +44,9 @@ class QPSettings:
     #: this tolerance (scaled), then polishes again.
     eps_fallback: float = 1e-12
     fallback_max_iter: int = 100  # a degenerate active set may never reach eps_fallback: keep the first answer
+    #: ProxSuite: try the last answer's active set first (its KKT point, checked; docs/qp.md "Active-set
+    #: guess"): at h = 1 ms it is the optimum at 99.8 % of Case I's samples and ProxSuite is not called
+    guess_active_set: bool = True
     #: DAQP's primal feasibility tolerance (scaled: unit-norm rows, forces in units of the weight);
     #: its default 1e-6 would accept 7e-5 N of violation on the hexapod.
     daqp_primal_tol: float = 1e-11

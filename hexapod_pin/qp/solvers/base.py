@@ -11,6 +11,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from hexapod_pin.qp.active_set import ActiveSetPoints
 from hexapod_pin.qp.problem import QPProblem
 from hexapod_pin.qp.settings import QPSettings
 
@@ -40,6 +41,9 @@ class QPSolver:
         self.relaxed = relaxed
         self._stacked: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._stacked_ready = False
+        #: the active set the next solve tries first (+1 upper, -1 lower bound, 0 free per row of C;
+        #: :mod:`hexapod_pin.qp.active_set`), None: none (the backend is called; always None here)
+        self.active: np.ndarray | None = None
 
     def bind(self, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, ready: bool = False) -> None:
         """The workspace's ``[A; C]`` (one buffer) and ``[b; l]``, ``[. ; u]`` rows: backends that take all
@@ -58,6 +62,14 @@ class QPSolver:
         return np.vstack([p.A, p.C]), np.concatenate([p.b, p.l]), np.concatenate([p.b, p.u])
 
     def solve(self, p: QPProblem) -> SolveResult:
+        raise NotImplementedError
+
+    def solve_backend(self, p: QPProblem) -> SolveResult:
+        """The backend's own solve, without trying :attr:`active` first (here: :meth:`solve`)."""
+        return self.solve(p)
+
+    def accept(self, points: ActiveSetPoints, i: int, solve_time: float) -> SolveResult:
+        """Point ``i`` of checked ``points`` on :attr:`active` as this solve's answer (backends that guess)."""
         raise NotImplementedError
 
     def duals(self) -> tuple[np.ndarray, np.ndarray]:

@@ -7,6 +7,7 @@ import time
 import numpy as np
 from proxsuite import proxqp
 
+from hexapod_pin.qp.active_set import ActiveSetPoints, active_side, solve_on_active_set
 from hexapod_pin.qp.polish import Polished, polish
 from hexapod_pin.qp.problem import QPProblem
 from hexapod_pin.qp.settings import QPSettings
@@ -30,6 +31,10 @@ class ProxSuiteSolver(QPSolver):
     Workspaces with many feet (or any solve that took more than ``polish_after_iterations``) are
     *polished* (:mod:`hexapod_pin.qp.polish`); when no active set checks out ProxSuite iterates on to
     ``eps_fallback`` and the polish is tried again.
+
+    With ``settings.guess_active_set`` (hard problems only) a solve first tries the last answer's active
+    set (:attr:`active`, :mod:`hexapod_pin.qp.active_set`): when its KKT point checks out it is the
+    optimum and ProxSuite is not called (0 iterations; ProxSuite's warm start stays its own last result).
     """
 
     name = "proxsuite"
@@ -57,8 +62,24 @@ class ProxSuiteSolver(QPSolver):
         self.polish_after = settings.polish_after_iterations if not relaxed else 10**9
         self.initialised = False
         self._exact: Polished | None = None  # the last solve's exact answer, if it was polished
+        self.guessing = settings.guess_active_set and not relaxed
 
     def solve(self, p: QPProblem) -> SolveResult:
+        if self.active is not None:
+            t0 = time.perf_counter()
+            points = solve_on_active_set(p.H[None], p.g[None], p.A[None], p.b[None], p.C[None], p.l[None],
+                                         p.u[None], self.active)  # fmt: skip
+            if points.ok[0]:
+                return self.accept(points, 0, time.perf_counter() - t0)
+        return self.solve_backend(p)
+
+    def accept(self, points: ActiveSetPoints, i: int, solve_time: float) -> SolveResult:
+        """Point ``i`` of ``points`` (checked: ``points.ok[i]``), on the current active set, as this solve's answer."""
+        self._exact = Polished(points.x[i], points.y[i], points.z[i])
+        return SolveResult(points.x[i], True, "solved", 0, solve_time)
+
+    def solve_backend(self, p: QPProblem) -> SolveResult:
+        """ProxSuite's solve (warm-started, polished as the settings say), without the active-set guess."""
         qp = self.qp
         t0 = time.perf_counter()
         if not self.initialised:
@@ -78,6 +99,9 @@ class ProxSuiteSolver(QPSolver):
         if status in (_SOLVED, _MAX_ITER) and (self.polish_enabled or iterations > self.polish_after):
             x, status, iterations = self._polish(p, x, res.z, status, iterations)
         dt = time.perf_counter() - t0
+        if self.guessing:  # the next solve's guess: the active set of this answer (None: not solved)
+            z = self._exact.z if self._exact is not None else res.z
+            self.active = active_side(z, p.u) if status == _SOLVED else None
         return SolveResult(x, status == _SOLVED, STATUS_NAMES.get(status, str(status)), iterations, dt)
 
     def _polish(
@@ -118,4 +142,5 @@ class ProxSuiteSolver(QPSolver):
 
     def reset(self) -> None:
         self.initialised = False
+        self.active = None
         self.qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
