@@ -34,7 +34,7 @@ from hexapod_pin.errors import InfeasibleError, ParameterError, SolverError
 from hexapod_pin.qp.active_set import ActiveSetPoints, solve_on_active_set
 from hexapod_pin.qp.force_qp import ForceDistributionQP, Solution
 from hexapod_pin.qp.pattern import StepInputs
-from hexapod_pin.qp.problem import QPProblem
+from hexapod_pin.qp.solvers import SolveResult
 from hexapod_pin.qp.workspace import Workspace
 
 #: samples per chunk: bounds the batch buffers (~1 MB per 512 tripod samples)
@@ -173,16 +173,33 @@ class _Group:
         self.ws, self.dyn, self.inputs, self.index = ws, dyn, inputs, index
         self.solver = ws.solver
         buf = self.buf = ws.fill_batch(inputs)
-        spans, ns = ws.spans, buf.n_scaled
-        self.problems = [QPProblem(h, g, a, b, c, lo, up, ns, spans)
-                         for h, g, a, b, c, lo, up in zip(buf.H, buf.g, buf.A, buf.b, buf.C, buf.l, buf.u)]  # fmt: skip
         buf.BL[:, 1, : buf.n_eq] = buf.BL[:, 0, : buf.n_eq]  # the stacked upper bounds [b; u] (bind(ready=True))
-        self.stacked = list(zip(buf.M, buf.BL[:, 0], buf.BL[:, 1]))
         self.x = np.zeros((len(index), ws.n))  # the backend's answers (scaled)
         self.done = np.zeros(len(index), dtype=bool)  # stored by the recovery path
         # KKT points of samples start:stop on the active set `side`, with their share of the wall time [s]
         self.window: tuple[np.ndarray, int, int, ActiveSetPoints, float] | None = None
         self.window_len = GUESS_WINDOW
+
+    def backend(self, i: int) -> SolveResult:
+        """Sample ``i`` solved by the backend (its scaled problem as views of the batch buffers)."""
+        buf, solver = self.buf, self.solver
+        if solver.stacked_rows:
+            solver.bind(buf.M[i], buf.BL[i, 0], buf.BL[i, 1], ready=True)
+        return solver.solve_backend(buf.problem(self.ws.spans, i))
+
+    def kept(self, i: int, stop: int) -> tuple[int, float]:
+        """How many of positions ``i:stop`` keep their KKT point on the solver's active set, from ``i`` on
+        (0: sample ``i`` needs the backend), and the time share [s] of each; those are stored, the solver told."""
+        side = self.solver.active
+        if side is None:
+            return 0, 0.0
+        points, j, dt = self.guess(i, side)
+        ok = points.ok[j : j + stop - i]
+        n = len(ok) if ok.all() else int(np.argmin(ok))
+        if n:
+            self.x[i : i + n] = points.x[j : j + n]
+            self.solver.accept(points, j + n - 1, dt)
+        return n, dt
 
     def guess(self, i: int, side: np.ndarray) -> tuple[ActiveSetPoints, int, float]:
         """Sample ``i``'s KKT point on the active set ``side`` (its window's points, the position, the time share)."""
@@ -257,34 +274,43 @@ class _Chunk:
             for i, k in enumerate(index[sel].tolist()):
                 self.slot[k - self.start] = (group, i)
 
+    def runs(self) -> list[tuple[_Group, int, int, int]]:
+        """Maximal runs of consecutive samples of one group: (group, first position, end position, first sample)."""
+        out: list[tuple[_Group, int, int, int]] = []
+        for k, slot in enumerate(self.slot, self.start):
+            if slot is None:
+                continue
+            group, i = slot
+            if out and out[-1][0] is group and out[-1][2] == i and out[-1][3] + i - out[-1][1] == k:
+                out[-1] = (group, out[-1][1], i + 1, out[-1][3])
+            else:
+                out.append((group, i, i + 1, k))
+        return out
+
     def solve(self, relax: bool, out: SequenceResult) -> None:
         for index, bias in self.bias:
             out.torques[index] = bias
             out.no_support[index] = True
         qp, k = self.qp, self.start
         try:
-            for k in range(self.start, self.stop):
-                slot = self.slot[k - self.start]
-                if slot is None:
-                    continue
-                group, i = slot
-                solver = group.solver
-                res = None
-                if solver.active is not None:  # the last answer's active set first (qp.active_set)
-                    points, j, dt = group.guess(i, solver.active)
-                    if points.ok[j]:
-                        res = solver.accept(points, j, dt)
-                if res is None:
-                    if solver.stacked_rows:
-                        solver.bind(*group.stacked[i], ready=True)
-                    res = solver.solve_backend(group.problems[i])
-                out.iterations[k] = res.iterations
-                out.solve_time[k] = res.solve_time
-                if res.solved:
-                    group.x[i] = res.x
-                else:
-                    group.done[i] = True
-                    out.store(k, group.recover(qp, i, res, relax, k))
+            for group, first, stop, k0 in self.runs():
+                i = first
+                while i < stop:
+                    k = k0 + i - first
+                    n, dt = group.kept(i, stop)  # the last answer's active set first (qp.active_set)
+                    if n:
+                        out.solve_time[k : k + n] = dt  # iterations stay 0
+                        i += n
+                        continue
+                    res = group.backend(i)
+                    out.iterations[k] = res.iterations
+                    out.solve_time[k] = res.solve_time
+                    if res.solved:
+                        group.x[i] = res.x
+                    else:
+                        group.done[i] = True
+                        out.store(k, group.recover(qp, i, res, relax, k))
+                    i += 1
         except (InfeasibleError, SolverError) as exc:
             self._finish(out, until=k)  # an earlier sample's torque violation comes first (_Replay)
             if isinstance(exc, SolverError):

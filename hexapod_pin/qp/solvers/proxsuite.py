@@ -63,6 +63,7 @@ class ProxSuiteSolver(QPSolver):
         self.initialised = False
         self._exact: Polished | None = None  # the last solve's exact answer, if it was polished
         self.guessing = settings.guess_active_set and not relaxed
+        self._warm: Polished | None = None  # a kept guess since ProxSuite's last solve: its next warm start
 
     def solve(self, p: QPProblem) -> SolveResult:
         if self.active is not None:
@@ -75,7 +76,7 @@ class ProxSuiteSolver(QPSolver):
 
     def accept(self, points: ActiveSetPoints, i: int, solve_time: float) -> SolveResult:
         """Point ``i`` of ``points`` (checked: ``points.ok[i]``), on the current active set, as this solve's answer."""
-        self._exact = Polished(points.x[i], points.y[i], points.z[i])
+        self._exact = self._warm = Polished(points.x[i], points.y[i], points.z[i])
         return SolveResult(points.x[i], True, "solved", 0, solve_time)
 
     def solve_backend(self, p: QPProblem) -> SolveResult:
@@ -92,7 +93,13 @@ class ProxSuiteSolver(QPSolver):
                 qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         else:
             qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u)
-            qp.solve()
+            if self._warm is None or not self.settings.warm_start:
+                qp.solve()
+            else:  # after kept guesses: warm-started from the last (exact) answer, not ProxSuite's older one
+                qp.settings.initial_guess = proxqp.InitialGuess.WARM_START
+                qp.solve(self._warm.x, self._warm.y, self._warm.z)
+                qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._warm = None
         res = qp.results
         x, status, iterations = res.x, res.info.status, int(res.info.iter)
         self._exact = None
@@ -142,5 +149,5 @@ class ProxSuiteSolver(QPSolver):
 
     def reset(self) -> None:
         self.initialised = False
-        self.active = None
+        self.active = self._warm = None
         self.qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
