@@ -144,7 +144,8 @@ def dask_run(spec: Any, out: Path, cluster: Any, workers: int, idle_cpu: float) 
         return sum(sum(p.cpu_times()[:2]) for p in procs)
 
     cpu0, wcpu0 = time.process_time(), workers_cpu()
-    report = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False, plots=False, chunk=CHUNK)
+    report = run_sweep(spec, out, scheduler=cluster.scheduler_address, progress=False, plots=False, chunk=CHUNK,
+                       shared_dir=True)  # the LocalCluster here sees `out`: its workers write, as run_sweep's own would
     main_cpu, wcpu = time.process_time() - cpu0, workers_cpu() - wcpu0
     cpu = main_cpu - idle_cpu * report.elapsed
     n = report.computed

@@ -98,14 +98,15 @@ def _comparable(df: pd.DataFrame) -> pd.DataFrame:
     return df[cols].sort_values("point_hash").reset_index(drop=True)
 
 
+@pytest.mark.parametrize("shared_dir", [False, True], ids=["client-writes", "workers-write"])
 def test_dask_localcluster_gives_exactly_the_serial_metrics(tmp_path: Path, standing: Path,
-                                                            cluster: DaskExecutor) -> None:
+                                                            cluster: DaskExecutor, shared_dir: bool) -> None:
     # standing on slopes of 2 and 8 deg (feasible) and 15 deg (beyond the friction limit), two payloads
     spec = spec_from_mapping({"sweep": {"name": "dask", "base": str(standing)}, "run": {"impacts": False},
                               "axis": [{"field": "terrain.angle_deg", "values": [2.0, 8.0, 15.0]},
                                        {"field": "payload", "values": [2.0, 6.0]}]}, tmp_path)
     report = run_sweep(spec, tmp_path / "dask", scheduler=cluster.cluster.scheduler_address, progress=False,
-                       plots=False)
+                       plots=False, shared_dir=shared_dir)
     assert report.computed == 6 and report.statuses == {"feasible": 4, "infeasible": 2}
     dask_rows = read_points(tmp_path / "dask")
     pids = set(cluster.client.run(os.getpid).values())
@@ -356,14 +357,16 @@ def _restore_run() -> None:
     pipeline.run = getattr(pipeline, "_real_run", pipeline.run)
 
 
+@pytest.mark.parametrize("shared_dir", [False, True], ids=["client-writes", "workers-write"])
 def test_killing_a_worker_mid_point_loses_nothing_and_computes_no_point_twice(
-        tmp_path: Path, standing: Path, cluster: DaskExecutor) -> None:
+        tmp_path: Path, standing: Path, cluster: DaskExecutor, shared_dir: bool) -> None:
     # Last test on the module's cluster. The worker that starts the 5 deg point is SIGKILLed while
     # it computes it; the nanny starts a new worker and the scheduler reruns that worker's points.
     import cloudpickle
 
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the worker functions travel by value
     client, marker = cluster.client, tmp_path / "held"
+    client.wait_for_workers(2, timeout=120)  # the first parameter's victim replaced
     pids_before = set(client.run(os.getpid).values())
     client.run(_hold_point_once, 5.0, str(marker))
     spec = load_spec(_spec_file(tmp_path, standing, 8))  # 0, 1, ..., 7 deg
@@ -371,7 +374,7 @@ def test_killing_a_worker_mid_point_loses_nothing_and_computes_no_point_twice(
 
     def sweep() -> None:
         result["report"] = run_sweep(spec, out, scheduler=cluster.cluster.scheduler_address, progress=False,
-                                     plots=False)
+                                     plots=False, shared_dir=shared_dir)
 
     thread = threading.Thread(target=sweep)
     thread.start()
@@ -397,6 +400,81 @@ def test_killing_a_worker_mid_point_loses_nothing_and_computes_no_point_twice(
     assert dict(zip(table["point_hash"], table["finished_at"], strict=True)).items() >= written.items()
     report = run_sweep(spec, out, scheduler=cluster.cluster.scheduler_address, progress=False, plots=False)
     assert report.computed == 0 and report.reused == 8
+
+
+def _log_runs_and_die_after_a_store(log: str, claim: str) -> None:
+    """On a worker: every point run appends its angle to ``log``; the first chunk file written
+    (on any worker: it creates ``claim``) is followed by the end of the worker process, before
+    the task returns -- the file is in the dataset, the scheduler never hears of it."""
+    import hexapod_pin.pipeline as pipeline
+    from hexapod_pin.sweep.dataset import ChunkSink
+
+    real = getattr(pipeline, "_real_run", pipeline.run)
+    pipeline._real_run = real
+    real_store = getattr(ChunkSink, "_real_store", ChunkSink.store)
+    ChunkSink._real_store = real_store
+
+    def logged(scenario, **kwargs):  # noqa: ANN001, ANN202
+        with open(log, "a") as fh:
+            fh.write(f"{scenario.terrain.angle_deg}\n")
+        return real(scenario, **kwargs)
+
+    def store_and_die(self, name, tasks, outcomes):  # noqa: ANN001, ANN202
+        done = real_store(self, name, tasks, outcomes)
+        try:
+            os.close(os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return done
+        os._exit(70)
+
+    pipeline.run = logged
+    ChunkSink.store = store_and_die
+
+
+def _restore_store() -> None:
+    from hexapod_pin.sweep.dataset import ChunkSink
+
+    ChunkSink.store = getattr(ChunkSink, "_real_store", ChunkSink.store)
+
+
+def test_a_worker_dying_after_writing_its_chunk_costs_no_recomputation(
+        tmp_path: Path, standing: Path, cluster: DaskExecutor) -> None:
+    # The workers write their chunks (shared_dir). The worker that writes the first chunk's file
+    # dies before its task returns; the scheduler reruns the task elsewhere, which finds the
+    # file (named by the task) and returns its points without running them: every point run once.
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    client, log, claim = cluster.client, tmp_path / "runs.log", tmp_path / "claimed"
+    client.wait_for_workers(2, timeout=120)
+    client.run(_log_runs_and_die_after_a_store, str(log), str(claim))
+    spec = load_spec(_spec_file(tmp_path, standing, 8))  # 0, 1, ..., 7 deg
+    try:
+        report = run_sweep(spec, tmp_path / "out", scheduler=cluster.cluster.scheduler_address, progress=False,
+                           plots=False, chunk=2, shared_dir=True)
+    finally:
+        client.run(_restore_run)
+        client.run(_restore_store)
+    assert claim.is_file()  # a worker did die after a chunk's rename
+    assert report.computed == 8 and report.tasks == 4 and report.statuses == {"feasible": 8}
+    runs = sorted(float(x) for x in log.read_text().split())
+    assert runs == [float(a) for a in range(8)]  # no point run twice, none lost
+    table = read_points_table(tmp_path / "out").to_pandas()
+    assert len(table) == 8 and table["point_hash"].is_unique
+    assert len(list((tmp_path / "out" / "points").glob("sweep=*/pt-*.parquet"))) == 4  # one file a chunk
+
+
+def test_a_localcluster_executor_lets_its_workers_write(tmp_path: Path, cluster: DaskExecutor) -> None:
+    from hexapod_pin.sweep.executors import DaskExecutor as Executor
+
+    with SweepDataset(tmp_path / "out", "s") as dataset:
+        sink = dataset.sink({}, "run")
+    assert cluster._local_cluster  # the module's cluster is the one a sweep starts by default
+    remote = Executor.__new__(Executor)  # the attributes bind() reads, without a second cluster
+    for local, shared, expected in ((True, None, sink), (False, None, None), (False, True, sink), (True, False, None)):
+        remote._local_cluster = local
+        remote.bind(sink, shared)
+        assert remote._remote is expected and remote.sink is sink
 
 
 def _exit_at_point(angle_deg: float) -> None:

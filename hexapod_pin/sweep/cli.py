@@ -75,6 +75,9 @@ def _cluster_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://host:8786)")
     parser.add_argument("--chunk", type=int, default=None,
                         help="points per Dask task (default: ~0.5 s of work each, sized as points finish)")
+    parser.add_argument("--shared-dir", action="store_true", default=None,
+                        help="the --scheduler's workers see the dataset directory at the same path: they write "
+                             "their chunks (a LocalCluster's always do)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -84,7 +87,8 @@ def _run(args: argparse.Namespace) -> int:
     spec = find_spec(args.spec)
     out = args.out if args.out is not None else Path("sweeps") / spec.name
     report = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                       plots=not args.no_plots, retry_errors=not args.keep_errors, chunk=args.chunk)
+                       plots=not args.no_plots, retry_errors=not args.keep_errors, chunk=args.chunk,
+                       shared_dir=args.shared_dir)
     counts = ", ".join(f"{k} {v}" for k, v in sorted(report.statuses.items()))
     print(f"{spec.name}: {report.points} points ({counts}); {report.computed} computed, {report.reused} reused, "
           f"{report.elapsed:.1f} s -> {out}")
@@ -99,7 +103,7 @@ def _figures(args: argparse.Namespace) -> int:
     args.figures.mkdir(parents=True, exist_ok=True)
     for name in EXAMPLE_STUDY:
         report = run_sweep(find_spec(name), args.out, workers=args.workers, scheduler=args.scheduler,
-                           progress=not args.quiet, chunk=args.chunk)
+                           progress=not args.quiet, chunk=args.chunk, shared_dir=args.shared_dir)
         for path in report.plots:
             target = args.figures / f"sweep_{path.name}"
             shutil.copyfile(path, target)

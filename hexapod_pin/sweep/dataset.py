@@ -13,7 +13,11 @@ Layout of a dataset directory::
     plots/*.png                      figures
 
 A chunk's file appears only once it is complete (temporary file + rename), so killing the
-client or a worker loses at most the points in flight. Rows are keyed by ``point_hash``: a point
+client or a worker loses at most the points in flight. The file is written by a
+:class:`ChunkSink`: on the worker that computed the chunk when the workers see the directory
+(the LocalCluster, in process), else on the client from the rows the task returns; its name
+comes from the task, so a task rerun after its worker died past the rename finds its file and
+computes nothing again. Rows are keyed by ``point_hash``: a point
 present twice (a crash between a compaction's write and its deletes, or a point retried after an
 ``error``: its new row goes to a new file) is read once (a non-error row first, then the newest).
 ``pandas.read_parquet(points/)`` reads it too; :func:`read_points` unifies the schemas of all
@@ -31,14 +35,20 @@ import json
 import os
 import time
 import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from hexapod_pin.errors import ParameterError
 from hexapod_pin.io import atomic_path, atomic_write_text, ensure_writable_dir
+
+if TYPE_CHECKING:
+    from hexapod_pin.sweep.evaluate import PointOutcome
+    from hexapod_pin.sweep.points import PointTask
 
 FORMAT = "hexapod_pin.sweep/1"
 #: A sweep's point files are merged into one part file when it completes with at least this many
@@ -77,6 +87,63 @@ def rows_table(rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -
         fields.append(pa.field(name, tp if tp is not None else pa.float64()))
     schema = pa.schema(fields)
     return pa.Table.from_pylist([{k: _cell(v) for k, v in row.items()} for row in rows], schema=schema)
+
+
+def write_rows(path: Path, rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -> Path:
+    """Write ``rows`` as the Parquet file ``path``, atomically (temporary file + rename)."""
+    with atomic_path(path) as tmp:
+        pq.write_table(rows_table(rows, axis_types), tmp)
+    return path
+
+
+class PointDone(NamedTuple):
+    """What the driver learns of a finished point (its row is in the dataset)."""
+
+    point_hash: str
+    status: str
+    wall_time: float | None  # [s] on its worker; None when the point never ran (its worker died)
+    error: str | None
+
+
+def _done(row: dict[str, Any]) -> PointDone:
+    return PointDone(str(row["point_hash"]), str(row["status"]), row.get("wall_time"), row.get("error"))
+
+
+@dataclass(frozen=True)
+class ChunkSink:
+    """Writes finished chunks into one sweep's partition (picklable: sent to the workers).
+
+    ``partition`` and ``results`` are absolute directory paths; ``run_id`` and the scenario JSON
+    complete each point's row.
+    """
+
+    partition: str
+    results: str
+    axis_types: dict[str, pa.DataType]
+    run_id: str
+
+    def path(self, name: str) -> Path:
+        return Path(self.partition) / f"pt-{name}.parquet"
+
+    def stored(self, name: str) -> list[PointDone] | None:
+        """The points of chunk ``name`` if its file is already written (a rerun task), else None."""
+        path = self.path(name)
+        if not path.is_file():
+            return None
+        cols = ["point_hash", "status", "wall_time", "error"]
+        return [_done(r) for r in pq.read_table(path, columns=cols).to_pylist()]
+
+    def store(self, name: str, tasks: Sequence[PointTask], outcomes: Sequence[PointOutcome]) -> list[PointDone]:
+        """Write a chunk's rows (one file, atomically) and Results; return what the driver needs."""
+        rows = [dict(outcome.row, run_id=self.run_id,
+                     scenario=json.dumps(task.scenario_mapping, sort_keys=True, default=str))
+                for task, outcome in zip(tasks, outcomes, strict=True)]
+        for task, outcome in zip(tasks, outcomes, strict=True):
+            if outcome.results is not None:
+                outcome.results.save(Path(self.results) / task.point_hash)
+        os.makedirs(self.partition, exist_ok=True)
+        write_rows(self.path(name), rows, self.axis_types)
+        return [_done(row) for row in rows]
 
 
 def _fragments(root: Path) -> list[Path]:
@@ -202,10 +269,11 @@ class SweepDataset:
     def write(self, rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -> Path:
         """Write the rows of one finished chunk atomically, as one new file (module docstring)."""
         name = f"pt-{rows[0]['point_hash'][:16]}-{len(rows)}-{uuid.uuid4().hex[:8]}.parquet"
-        path = ensure_writable_dir(self.partition) / name
-        with atomic_path(path) as tmp:
-            pq.write_table(rows_table(rows, axis_types), tmp)
-        return path
+        return write_rows(ensure_writable_dir(self.partition) / name, rows, axis_types)
+
+    def sink(self, axis_types: dict[str, pa.DataType], run_id: str) -> ChunkSink:
+        """The writer of this sweep's chunks (absolute paths: it may run on a worker)."""
+        return ChunkSink(str(self.partition.resolve()), str((self.root / "results").resolve()), axis_types, run_id)
 
     def compact(self, min_files: int = COMPACT_MIN_FILES) -> Path | None:
         """Merge this sweep's point files into one part file (written before the point files go),

@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import hexapod_pin
 from hexapod_pin.errors import HexapodError, InfeasibleError
 from hexapod_pin.results import Results
+from hexapod_pin.sweep.dataset import ChunkSink, PointDone
 from hexapod_pin.sweep.metrics import point_metrics
 from hexapod_pin.sweep.points import PointTask, scenario_of
 
@@ -77,3 +78,16 @@ def evaluate_point(task: PointTask) -> PointOutcome:
 def evaluate_chunk(tasks: list[PointTask]) -> list[PointOutcome]:
     """Run several points one after the other (one Dask task); each is caught as in :func:`evaluate_point`."""
     return [evaluate_point(task) for task in tasks]
+
+
+def compute_chunk(tasks: list[PointTask], sink: ChunkSink | None, name: str) -> list[PointDone] | list[PointOutcome]:
+    """One Dask task. With a ``sink`` (the worker sees the dataset): write the chunk's file ``name``
+    and return only what the driver needs -- or, if that file exists (this task rerun after its
+    worker died past the rename), return its points without computing them again. Without: the
+    outcomes, which the client writes."""
+    if sink is None:
+        return evaluate_chunk(tasks)
+    done = sink.stored(name)
+    if done is not None:
+        return done
+    return sink.store(name, tasks, evaluate_chunk(tasks))

@@ -2,7 +2,10 @@
 
 Both executors take *chunks* -- lists of :class:`~hexapod_pin.sweep.points.PointTask`, run one
 after the other as one task -- and hand back finished ``(task, outcome)`` pairs in completion
-order. The in-process executor runs one point per chunk. :class:`DaskExecutor` starts a
+order, as :class:`~hexapod_pin.sweep.dataset.PointDone` -- the chunk's rows are then in the
+dataset, written by a :class:`~hexapod_pin.sweep.dataset.ChunkSink`: on the worker when it sees
+the dataset directory (in process, the LocalCluster, ``shared_dir=True``), else on the client
+from the rows the task returns. The in-process executor runs one point per chunk. :class:`DaskExecutor` starts a
 ``distributed.LocalCluster`` sized to the machine (one single-threaded worker process per CPU
 core, with :data:`LOCAL_CLUSTER_CONFIG`) unless given a scheduler address (an existing cluster:
 ``dask scheduler`` and ``dask worker ADDRESS`` on any machines with hexapod_pin installed). A
@@ -21,7 +24,8 @@ from collections import deque
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from hexapod_pin.sweep.evaluate import PointOutcome, evaluate_chunk, evaluate_point, one_line
+from hexapod_pin.sweep.dataset import ChunkSink, PointDone
+from hexapod_pin.sweep.evaluate import PointOutcome, compute_chunk, evaluate_point, one_line
 from hexapod_pin.sweep.points import PointTask
 
 _LOG = logging.getLogger(__name__)
@@ -53,9 +57,13 @@ class Executor(Protocol):
     #: Tasks submitted so far.
     submitted: int
 
+    def bind(self, sink: ChunkSink, shared_dir: bool | None = None) -> None:
+        """Where finished chunks go (before the first submit); ``shared_dir``: the workers see the
+        dataset directory (None: the executor's default)."""
+
     def submit(self, tasks: Sequence[PointTask]) -> None: ...
 
-    def next_done(self) -> list[tuple[PointTask, PointOutcome]]: ...
+    def next_done(self) -> list[tuple[PointTask, PointDone]]: ...
 
     def in_flight(self) -> int: ...
 
@@ -71,15 +79,20 @@ class SerialExecutor:
 
     def __init__(self) -> None:
         self._queue: deque[PointTask] = deque()
+        self.sink: ChunkSink | None = None
         self.submitted = 0
+
+    def bind(self, sink: ChunkSink, shared_dir: bool | None = None) -> None:
+        self.sink = sink  # this process is the worker: it always writes
 
     def submit(self, tasks: Sequence[PointTask]) -> None:
         self._queue.extend(tasks)
         self.submitted += len(tasks)
 
-    def next_done(self) -> list[tuple[PointTask, PointOutcome]]:
+    def next_done(self) -> list[tuple[PointTask, PointDone]]:
         task = self._queue.popleft()
-        return [(task, evaluate_point(task))]
+        assert self.sink is not None, "bind() first"
+        return list(zip([task], self.sink.store(chunk_name([task]), [task], [evaluate_point(task)]), strict=True))
 
     def in_flight(self) -> int:
         return len(self._queue)
@@ -89,6 +102,16 @@ class SerialExecutor:
 
     def close(self) -> None:
         self._queue.clear()
+
+
+def chunk_name(tasks: Sequence[PointTask]) -> str:
+    """A new chunk's file name stem: its first point's hash, its size, a random tag."""
+    return f"{tasks[0].point_hash[:16]}-{len(tasks)}-{uuid.uuid4().hex[:8]}"
+
+
+def _pairs(tasks: Sequence[PointTask], done: Sequence[PointDone]) -> list[tuple[PointTask, PointDone]]:
+    by_hash = {d.point_hash: d for d in done}
+    return [(task, by_hash[task.point_hash]) for task in tasks]
 
 
 def _error_outcome(task: PointTask, exc: BaseException) -> PointOutcome:
@@ -101,7 +124,8 @@ def _error_outcome(task: PointTask, exc: BaseException) -> PointOutcome:
 
 class DaskExecutor:
     """Runs tasks on a Dask cluster: a new LocalCluster (``n_workers``, default the CPU count) or
-    the scheduler at ``address``."""
+    the scheduler at ``address``. The chunks are written on the workers for a LocalCluster
+    (they see the dataset directory), here for ``address`` (:meth:`bind` decides otherwise)."""
 
     max_chunk = CHUNK_MAX
 
@@ -119,34 +143,55 @@ class DaskExecutor:
         else:
             self.client = Client(address)
         _LOG.info("Dask dashboard: %s", self.client.dashboard_link)
+        self.sink: ChunkSink | None = None
+        self._remote: ChunkSink | None = None  # the sink the workers get (None: they return rows)
+        self._local_cluster = address is None
         self._done = as_completed()
-        self._tasks: dict[str, list[PointTask]] = {}
+        self._tasks: dict[str, tuple[list[PointTask], str]] = {}
         self._capacity: int | None = None
         self._capacity_at = 0.0
         self.submitted = 0
 
+    def bind(self, sink: ChunkSink, shared_dir: bool | None = None) -> None:
+        self.sink = sink
+        self._remote = sink if (self._local_cluster if shared_dir is None else shared_dir) else None
+
     def submit(self, tasks: Sequence[PointTask]) -> None:
         tasks = list(tasks)
         self.submitted += 1
-        key = f"hexapod-points-{tasks[0].point_hash[:16]}-{len(tasks)}-{uuid.uuid4().hex[:8]}"
-        future = self.client.submit(evaluate_chunk, tasks, key=key, pure=False)
-        self._tasks[key] = tasks
+        name = chunk_name(tasks)
+        key = f"hexapod-points-{name}"
+        future = self.client.submit(compute_chunk, tasks, self._remote, name, key=key, pure=False)
+        self._tasks[key] = (tasks, name)
         self._done.add(future)
 
-    def next_done(self) -> list[tuple[PointTask, PointOutcome]]:
+    def next_done(self) -> list[tuple[PointTask, PointDone]]:
+        assert self.sink is not None, "bind() first"
         future = next(self._done)
-        tasks = self._tasks.pop(str(future.key))
+        tasks, name = self._tasks.pop(str(future.key))
         try:
-            return list(zip(tasks, future.result(), strict=True))
+            result = future.result()
         except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: recorded, the sweep goes on
-            if len(tasks) == 1:
-                return [(tasks[0], _error_outcome(tasks[0], exc))]
-            _LOG.warning("a chunk of %d points failed (%s): rerunning them one per task", len(tasks), one_line(exc))
-            for task in tasks:
-                self.submit([task])
-            return []
+            return self._failed(tasks, name, exc)
         finally:
             future.release()
+        if self._remote is None:
+            result = self.sink.store(name, tasks, result)
+        return _pairs(tasks, result)
+
+    def _failed(self, tasks: list[PointTask], name: str, exc: Exception) -> list[tuple[PointTask, PointDone]]:
+        """A chunk whose task failed: its file if its worker wrote it before dying, the point's
+        ``error`` row if it is one point, else its points rerun one per task."""
+        assert self.sink is not None
+        stored = self.sink.stored(name) if self._remote is not None else None
+        if stored is not None:
+            return _pairs(tasks, stored)
+        if len(tasks) == 1:
+            return _pairs(tasks, self.sink.store(name, tasks, [_error_outcome(tasks[0], exc)]))
+        _LOG.warning("a chunk of %d points failed (%s): rerunning them one per task", len(tasks), one_line(exc))
+        for task in tasks:
+            self.submit([task])
+        return []
 
     def in_flight(self) -> int:
         return len(self._tasks)

@@ -22,11 +22,15 @@ class Progress:
 
     def point(self, status: str) -> None:
         """One point finished with ``status``."""
-        self.done += 1
-        self.failed += status == "error"
-        self.infeasible += status in ("infeasible", "invalid", "relaxed")
-        self._show(ahead=1)
-        self._bar.update(1)
+        self.points([status])
+
+    def points(self, statuses: list[str]) -> None:
+        """A chunk's points finished with these statuses (one redraw for the chunk)."""
+        self.done += len(statuses)
+        self.failed += sum(s == "error" for s in statuses)
+        self.infeasible += sum(s in ("infeasible", "invalid", "relaxed") for s in statuses)
+        self._show(ahead=len(statuses))
+        self._bar.update(len(statuses))
 
     def set_total(self, total: int) -> None:
         """Adjust the expected number of runs (boundary searches learn it as they go)."""

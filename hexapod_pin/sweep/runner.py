@@ -6,8 +6,10 @@ the scenario file's message naming the field; (2) the dataset directory is opene
 this sweep registered; (3) points whose hash is already there are reused (an ``error`` row is
 retried unless ``retry_errors=False``); (4) the others run on the executor in chunks of
 several points per task (:func:`chunk_size`), at most ``2 x threads + 2`` chunks ahead of the
-workers, and each finished chunk is written at once (atomically, one file). The boundary table,
-the compaction and the figures come last.
+workers (``2 x threads`` single points until a point's time is known), and each finished chunk
+is written at once (atomically, one file; by the worker itself when it sees the dataset
+directory): the driver records only which points finished, with their status. The boundary
+table, the compaction and the figures come last.
 """
 
 from __future__ import annotations
@@ -26,9 +28,8 @@ import pyarrow as pa
 
 from hexapod_pin.errors import ParameterError
 from hexapod_pin.sweep.boundary import Bisection, is_feasible
-from hexapod_pin.sweep.dataset import SweepDataset, value_type
+from hexapod_pin.sweep.dataset import PointDone, SweepDataset, value_type
 from hexapod_pin.sweep.design import design_points
-from hexapod_pin.sweep.evaluate import PointOutcome
 from hexapod_pin.sweep.executors import Executor, make_executor
 from hexapod_pin.sweep.points import PointTask, Resolver
 from hexapod_pin.sweep.progress import Progress
@@ -107,8 +108,7 @@ class _Driver:
         self._point_time = [0.0, 0]  # sum of the computed points' worker wall times [s], count
         self.existing = dataset.existing()
         self.pending: deque[PointTask] = deque()
-        self.waiting: dict[str, list[Bisection | None]] = {}  # in flight: hash -> consumers
-        self.run_id = uuid.uuid4().hex[:12]
+        self.waiting: dict[str, list[Bisection | None]] = {}  # pending or in flight: hash -> consumers
         self.progress: Progress | None = None
 
     def cached(self, task: PointTask) -> dict[str, Any] | None:
@@ -127,7 +127,7 @@ class _Driver:
         if row is not None:
             self.report.reused += 1
             self._count(row["status"])
-            self._deliver(line, task, row)
+            self._deliver(line, task, str(row["status"]), row.get("error"))
             return
         self.waiting[task.point_hash] = [line]
         self.pending.append(task)
@@ -136,11 +136,11 @@ class _Driver:
         self.report.points += 1
         self.report.statuses[status] = self.report.statuses.get(status, 0) + 1
 
-    def _deliver(self, line: Bisection | None, task: PointTask, row: dict[str, Any]) -> None:
+    def _deliver(self, line: Bisection | None, task: PointTask, status: str, error: str | None) -> None:
         if line is None or self.spec.search is None:
             return
         value = task.axis_values[self.spec.search.field.name]
-        line.record(float(value), is_feasible(str(row["status"])), row.get("error"))
+        line.record(float(value), is_feasible(status), error)
         self.advance(line)
 
     def advance(self, line: Bisection) -> None:
@@ -156,40 +156,33 @@ class _Driver:
                 continue
             self.offer(task, line)
 
-    def finished(self, pairs: list[tuple[PointTask, PointOutcome]]) -> None:
-        """Write a finished chunk's rows (one file) and Results, then count and deliver each point."""
-        if not pairs:
-            return
-        rows = [dict(outcome.row, run_id=self.run_id,
-                     scenario=json.dumps(task.scenario_mapping, sort_keys=True, default=str))
-                for task, outcome in pairs]
-        self.dataset.write(rows, self.axis_types)
-        for (task, outcome), row in zip(pairs, rows, strict=True):
-            if outcome.results is not None:
-                outcome.results.save(self.dataset.results_dir(task.point_hash))
-            if row.get("wall_time") is not None:
-                self._point_time[0] += float(row["wall_time"])
+    def finished(self, pairs: list[tuple[PointTask, PointDone]]) -> None:
+        """Count and deliver the points of a finished chunk (its rows are in the dataset)."""
+        for task, done in pairs:
+            if done.wall_time is not None:
+                self._point_time[0] += float(done.wall_time)
                 self._point_time[1] += 1
             self.report.computed += 1
             self.report.computed_hashes.append(task.point_hash)
-            self._count(str(row["status"]))
-            if self.progress is not None:
-                self.progress.point(str(row["status"]))
+            self._count(done.status)
             for line in self.waiting.pop(task.point_hash):
-                self._deliver(line, task, row)
+                self._deliver(line, task, done.status, done.error)
+        if self.progress is not None and pairs:
+            self.progress.points([done.status for _, done in pairs])
 
     def next_chunk(self) -> list[PointTask]:
         if self.chunk is not None:
             size = max(1, min(self.chunk, self.executor.max_chunk))
-        else:
+        else:  # the tail rule counts every unfinished point: those in flight balance it too
             total, count = self._point_time
-            size = chunk_size(self.executor.max_chunk, total / count if count else None, len(self.pending),
+            size = chunk_size(self.executor.max_chunk, total / count if count else None, len(self.waiting),
                               self.executor.capacity())
         return [self.pending.popleft() for _ in range(min(size, len(self.pending)))]
 
     def loop(self, lines: list[Bisection]) -> None:
         while self.pending or self.waiting:
-            window = 2 * self.executor.capacity() + 2
+            threads = self.executor.capacity()  # until a point's time is known: one point ahead per thread
+            window = 2 * threads + 2 if self._point_time[1] or self.chunk is not None else 2 * threads
             while self.pending and self.executor.in_flight() < window:
                 self.executor.submit(self.next_chunk())
             self.finished(self.executor.next_done())
@@ -200,12 +193,14 @@ class _Driver:
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, plots: bool = True, retry_errors: bool = True,
-              chunk: int | None = None) -> SweepReport:
+              chunk: int | None = None, shared_dir: bool | None = None) -> SweepReport:
     """Run (or resume) ``spec`` into the dataset directory ``out``; see the module docstring.
 
     ``workers``: 0 = in this process, None = one Dask worker per CPU core (LocalCluster), or the
     number of LocalCluster workers; ``scheduler``: the address of an existing Dask scheduler;
-    ``chunk``: points per Dask task (default: sized by :func:`chunk_size`; in process always 1).
+    ``chunk``: points per Dask task (default: sized by :func:`chunk_size`; in process always 1);
+    ``shared_dir``: the workers see ``out`` at the same path and write their chunks themselves
+    (default: yes for a LocalCluster, no for ``scheduler``: the client writes them).
     """
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
         raise ParameterError("chunk", chunk, "a number of points per task >= 1")
@@ -224,6 +219,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None, s
                           "spec": _spec_text(spec)}, axis_types)
         report = SweepReport(spec.sweep_id, out)
         executor = make_executor(workers, scheduler)
+        executor.bind(dataset.sink(axis_types, uuid.uuid4().hex[:12]), shared_dir)
         driver = _Driver(spec, dataset, resolver, executor, axis_types, report, retry_errors, chunk)
         try:
             for task in tasks:
