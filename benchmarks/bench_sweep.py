@@ -22,7 +22,14 @@ one process, so the ratios are what to read on a shared machine:
 4. *many tiny points*: no-op tasks through the 2-worker scheduler (``client.map``, and one
    ``submit`` per task as the sweep does), and a sweep of tiny points (the hexapod standing, a
    few samples): the per-task cost of the scheduler and of the whole sweep machinery, which
-   bounds how many workers one client keeps busy: workers <= point time / per-point cost.
+   bounds how many workers one client keeps busy: workers <= point time / per-point cost;
+5. *start-up*: ``run_sweep(workers=2)`` starting its own LocalCluster (what a user runs), against
+   section 3's warm cluster: the workers' start, imports and caches (numba's), once per sweep --
+   outside the rates of section 3, reported apart.
+
+In section 3 the workers write their chunks (``shared_dir=True``: they see the directory, as
+the LocalCluster's own workers do), so the client's CPU per point is the driver's alone; the
+worker processes' CPU per point is printed beside it.
 
 The points: the Table I hexapod with its payload walking one tripod cycle on flat ground at
 h = 10 ms (~510 samples, ~0.35 s of CPU a run), at distinct speeds; the tiny ones stand on slopes of 0..8 deg.
@@ -196,6 +203,23 @@ def speedup_section(spec: Any, clusters: dict[int, Any], work: Path, repeat: int
     return out
 
 
+def cold_section(spec: Any, work: Path, warm_elapsed: float) -> dict[str, float]:
+    """Section 5: the sweep as a user runs it, ``run_sweep(workers=2)`` starting its own
+    LocalCluster (worker processes, their imports, numba's cache load, the first point's caches),
+    against the same points on the warm 2-worker cluster of section 3: the start-up, once per sweep."""
+    t0 = time.perf_counter()
+    report = run_sweep_cold(spec, work / "cold")
+    elapsed = time.perf_counter() - t0
+    return {"cold_elapsed": elapsed, "warm_elapsed": warm_elapsed, "startup": elapsed - warm_elapsed,
+            "cold_rate": report.computed / elapsed}
+
+
+def run_sweep_cold(spec: Any, out: Path) -> Any:
+    from hexapod_pin.sweep import run_sweep
+
+    return run_sweep(spec, out, workers=2, progress=False, plots=False, chunk=CHUNK)
+
+
 def tiny_section(work: Path, cluster: Any, client: Any, n_noop: int, n_tiny: int) -> dict[str, float]:
     """Section 4: per-task cost of no-op tasks (map, submit) and of tiny sweep points, on 2 workers."""
     from distributed import as_completed
@@ -329,10 +353,15 @@ def main() -> int:
         for cluster, client in clusters.values():
             client.close()
             cluster.close()
+    cold = cold_section(spec, work, dask["workers_2"]["elapsed"])
     derived = report(steps, inproc, dask, tiny, args.points)
+    print(f"\nstart-up, not in the rates above (the clusters there were started and warmed up before the clock): "
+          f"run_sweep(workers=2) starting its own LocalCluster took {cold['cold_elapsed']:.2f} s for the "
+          f"{args.points} points against {cold['warm_elapsed']:.2f} s on the warm cluster: "
+          f"{cold['startup']:.2f} s of start-up once per sweep ({cold['cold_rate']:.2f} points/s all included)")
     print(f"\nbenchmark wall time {time.perf_counter() - t_start:.0f} s")
     finish(args, "bench_sweep", info, {"per_point_steps": steps, "inproc_per_point": {"mean": inproc},
-                                       **dask, "tiny": tiny, "derived": derived})
+                                       **dask, "tiny": tiny, "cold": cold, "derived": derived})
     return 0
 
 

@@ -470,6 +470,9 @@ def test_a_localcluster_executor_lets_its_workers_write(tmp_path: Path, cluster:
     with SweepDataset(tmp_path / "out", "s") as dataset:
         sink = dataset.sink({}, "run")
     assert cluster._local_cluster  # the module's cluster is the one a sweep starts by default
+    import dask
+
+    assert dask.config.get("distributed.deploy.lost-worker-timeout") == "300s"  # held while it is open
     remote = Executor.__new__(Executor)  # the attributes bind() reads, without a second cluster
     for local, shared, expected in ((True, None, sink), (False, None, None), (False, True, sink), (True, False, None)):
         remote._local_cluster = local

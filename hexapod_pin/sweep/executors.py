@@ -45,6 +45,10 @@ LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.profile.enabled": False,
     "distributed.worker.memory.monitor-interval": "1s",
+    # A worker that died is restarted by its nanny; if it has not registered again within this
+    # time, the cluster closes the nanny and runs one worker short for the rest of the sweep
+    # (Dask: 15 s, which a restart -- imports, caches -- exceeds on a loaded machine).
+    "distributed.deploy.lost-worker-timeout": "300s",
 }
 
 
@@ -134,12 +138,19 @@ class DaskExecutor:
         from distributed import Client, LocalCluster, as_completed
 
         self.cluster = None
+        self._settings: Any = None
         if address is None:
             n = n_workers if n_workers else (os.cpu_count() or 1)
-            with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read when the servers start; the nannies pass it on
+            # read when the servers start (the nannies pass it on), the lost-worker timeout when a
+            # worker leaves: held until close()
+            self._settings = dask.config.set(LOCAL_CLUSTER_CONFIG)
+            try:
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                             dashboard_address=":0", silence_logs=logging.CRITICAL)
-            self.client = Client(self.cluster)
+                self.client = Client(self.cluster)
+            except BaseException:
+                self._settings.__exit__(None, None, None)
+                raise
         else:
             self.client = Client(address)
         _LOG.info("Dask dashboard: %s", self.client.dashboard_link)
@@ -209,6 +220,9 @@ class DaskExecutor:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        if self._settings is not None:
+            self._settings.__exit__(None, None, None)
+            self._settings = None
 
 
 def make_executor(workers: int | None, scheduler: str | None) -> Executor:
