@@ -17,7 +17,8 @@ The passes interleave the loops and backends (so the machine's load hits them al
 step is a pass's wall time / samples (the batched work has no per-sample time of its own), median over
 the passes (and the fastest pass). The batched path is split by timing its parts in the same passes:
 the Pinocchio calls (inside ``Dynamics.steps``), the vectorised numpy (``linear_structure`` +
-``fill_batch``), the backend calls (``SolveResult.solve_time``) and the rest (grouping, the per-sample
+``fill_batch``), the backend calls (``SolveResult.solve_time``: with ProxSuite's active-set guess, for the
+kept samples their share of the batched KKT solve) and the rest (grouping, the per-sample
 loop, torques and limit check, store). ``pipeline.run`` (Case I, h = 1 ms) is timed per backend with
 the batched loop and, for ProxSuite, with the per-sample loop.
 """
