@@ -44,7 +44,8 @@ class Results:
         joint_torque: (N, m) [N m].
         joint_velocity: (N, m) [rad/s], from the plan.
         qp_status: (N,) int, QP_SOLVED / QP_RELAXED / QP_NO_SUPPORT.
-        qp_iterations: (N,) int; qp_solve_time: (N,) [s]; qp_slack: (N,) max slack (relaxed solves).
+        qp_iterations: (N,) int (0: the last answer's active set gave the optimum, no backend call; docs/qp.md);
+        qp_solve_time: (N,) [s]; qp_slack: (N,) max slack (relaxed solves).
         leg_names, joint_names: labels; weight: robot weight [N]; metadata: scenario text, versions...
         friction_utilisation: optional (N, n) [-], |F_t| / (f mu F_n) of each support foot (1 = on the
             friction pyramid the QP allows, f = qp.friction_factor); NaN off support. None = not computed.
