@@ -348,3 +348,30 @@ def test_quaternions_equal_scipy_per_sample_and_are_sign_continuous() -> None:
     quat = quaternions_xyzw(path.as_matrix())
     assert np.all(np.einsum("ij,ij->i", quat[1:], quat[:-1]) > 0.0)
     assert quat[0, 3] >= 0.0
+
+
+def test_phase_table_is_made_once_per_schedule_and_anew_for_other_phases() -> None:
+    """feet.phase_table keeps one read-only table per contact schedule; a schedule with other phases
+    (dataclasses.replace) gets its own, which follows them (negative control: a changed phase time)."""
+    import copy
+
+    from hexapod_pin.motion.contacts import contact_schedule, sample_times
+    from hexapod_pin.motion.feet import phase_table
+    from hexapod_pin.motion.pose import initial_pose
+    from hexapod_pin.terrain import make_terrain
+
+    scenario = load_scenario("staircase")
+    terrain = make_terrain(scenario.terrain)
+    contacts = contact_schedule(scenario, initial_pose(scenario, robot_for(scenario), terrain), terrain)
+    time = sample_times(scenario, contacts)
+    table, pid = phase_table(contacts, time)
+    again, pid_again = phase_table(contacts, time)
+    assert again is table and np.array_equal(pid, pid_again)
+    with pytest.raises(ValueError, match="read-only"):
+        table.t_start[0] = 1.0
+    phases = copy.deepcopy(contacts.phases)
+    phases[0][1].t_start += 0.01
+    other, _ = phase_table(dataclasses.replace(contacts, phases=phases), time)
+    assert other is not table
+    assert other.t_start[1] == pytest.approx(table.t_start[1] + 0.01, abs=1e-15)
+    np.testing.assert_array_equal(np.delete(other.t_start, 1), np.delete(table.t_start, 1))

@@ -122,12 +122,14 @@ def swing_samples(scenario: Scenario, table: _PhaseTable, pid: np.ndarray, time:
 
 def phase_table(contacts: ContactSchedule, time: np.ndarray) -> tuple[_PhaseTable, np.ndarray]:
     """Every leg's phases flattened (made once per schedule), and the (N, n) phase index of each sample."""
-    table = contacts.derived.get("phase_table")
-    if not isinstance(table, _PhaseTable):
+    cached = contacts.derived.get("phase_table")
+    if isinstance(cached, tuple) and cached[0] is contacts.phases:  # (a replaced schedule's phases: made anew)
+        table = cached[1]
+    else:
         table = _phase_table(contacts)
         for array in table:
             array.setflags(write=False)  # shared by every stage that asks
-        contacts.derived["phase_table"] = table
+        contacts.derived["phase_table"] = (contacts.phases, table)
     return table, _phase_index(contacts, table, time)
 
 
