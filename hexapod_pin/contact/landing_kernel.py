@@ -86,7 +86,9 @@ def _rhs(w: np.ndarray, static: np.ndarray, y: np.ndarray, law: np.ndarray, out:
 def _jacobian(w: np.ndarray, y: np.ndarray, law: np.ndarray, jac: np.ndarray) -> None:
     """jac = df/dy (2k, 2k) at y: [[0, I], [-W diag(dF/dx), -W diag(dF/dv)]]."""
     k = w.shape[0]
-    jac[:, :] = 0.0
+    for r in range(2 * k):
+        for c in range(2 * k):
+            jac[r, c] = 0.0
     for j in range(k):
         _, d_x, d_v = _law(y[j], y[k + j], law)
         jac[j, k + j] = 1.0
@@ -170,7 +172,8 @@ def _predict(z: np.ndarray, y: np.ndarray, y_prev: np.ndarray, dense_prev: np.nd
     n = y.size
     for i in range(3):
         if ratio < 0.0:
-            z[i, :] = 0.0
+            for c in range(n):
+                z[i, c] = 0.0
             continue
         s = 1.0 + ratio * _NODES[i]
         s1, s2, s3 = s**1.0, s**2.0, s**3.0
@@ -330,10 +333,28 @@ def _grown(times: np.ndarray, states: np.ndarray, dense: np.ndarray, rows: int
     size = max(2 * times.size, rows)
     new_times, new_states = np.empty(size), np.empty((size, states.shape[1]))
     new_dense = np.empty((size, dense.shape[1], 3))
-    new_times[: times.size] = times
-    new_states[: times.size] = states
-    new_dense[: times.size] = dense
+    for r in range(times.size):  # loops, not slice assignments: numba compiles those far slower
+        new_times[r] = times[r]
+        for c in range(states.shape[1]):
+            new_states[r, c] = states[r, c]
+            for p in range(3):
+                new_dense[r, c, p] = dense[r, c, p]
     return new_times, new_states, new_dense
+
+
+@numba.njit(cache=True)
+def _copy(source: np.ndarray, target: np.ndarray) -> None:
+    for i in range(source.size):
+        target[i] = source[i]
+
+
+@numba.njit(cache=True)
+def _all_out(y: np.ndarray, k: int, separation: float) -> bool:
+    """Every foot more than ``separation`` [m] out of the ground."""
+    for i in range(k):
+        if not y[i] < -separation:
+            return False
+    return True
 
 
 @numba.njit(cache=True)
@@ -358,14 +379,17 @@ def _integrate_one(w: np.ndarray, v0: np.ndarray, static: np.ndarray, horizon: f
     (status, time reached [s], rows written, times, states, dense)."""
     k = v0.size
     n = 2 * k
-    y, f0, jac, y_new = np.zeros(n), np.empty(n), np.empty((n, n)), np.empty(n)
-    y[k:] = v0
-    atol = np.full(n, atol_x)
-    atol[k:] = atol_v
-    v_scale = max(np.abs(v0).max(), 1e-12)
+    y, f0, jac, y_new, atol = np.zeros(n), np.empty(n), np.empty((n, n)), np.empty(n), np.empty(n)
+    v_scale = 1e-12
+    for i in range(k):
+        y[k + i] = v0[i]
+        atol[i], atol[k + i] = atol_x, atol_v
+        v_scale = max(v_scale, abs(v0[i]))
     h_min = 1e-14 * max(horizon, 1.0)
-    tols = np.array([rtol, max(10.0 * _EPS / rtol, min(0.03, math.sqrt(rtol))), h_min])
-    memory = np.array([1.0, -1.0, -1.0, -1.0])  # Newton rate, last step size, last error, last span
+    tols = np.empty(3)  # rtol, the Newton tolerance, the smallest step
+    tols[0], tols[1], tols[2] = rtol, max(10.0 * _EPS / rtol, min(0.03, math.sqrt(rtol))), h_min
+    memory = np.empty(4)  # Newton rate, last step size, last error, last span (< 0: none)
+    memory[0], memory[1], memory[2], memory[3] = 1.0, -1.0, -1.0, -1.0
     z = np.empty((3, n))
     force = np.empty(k)
     work = (np.empty((3 * n, 3 * n)), np.empty(3 * n, np.int64), np.empty((3, n)), np.empty(3 * n),
@@ -377,7 +401,7 @@ def _integrate_one(w: np.ndarray, v0: np.ndarray, static: np.ndarray, horizon: f
     _jacobian(w, y, law, jac)
     times, states, dense = _grown(times, states, dense, start + 2)
     times[start] = 0.0
-    states[start] = y
+    _copy(y, states[start])
     m, t = 0, 0.0
     while t < horizon:
         if m + 1 > _MAX_STEPS or h < h_min:
@@ -388,15 +412,15 @@ def _integrate_one(w: np.ndarray, v0: np.ndarray, static: np.ndarray, horizon: f
                                           states[max(row - 1, start)], dense[max(row - 1, start)], z, y_new, work)
         if status != OK:
             return status, t, m + 1, times, states, dense
-        y[:] = y_new
+        _copy(y_new, y)
         _accept(w, static, law, z, y, f0, jac, dense[row], force)
         memory[1], memory[2], memory[3] = h, max(err, 1e-10), h
         t += h
         m += 1
         times[row + 1] = t
-        states[row + 1] = y
+        _copy(y, states[row + 1])
         h *= min(_MAX_FACTOR, factor)
-        if separation >= 0.0 and np.all(y[:k] < -separation):
+        if separation >= 0.0 and _all_out(y, k, separation):
             _end_at_separation(times, states, dense, row + 1, k, separation)
             t = times[row + 1]
             break
