@@ -72,6 +72,15 @@ def _noop(x: int) -> int:
     return x
 
 
+def _warm_worker(task: Any, partition: str) -> None:
+    """On a worker: one point through the sweep's task function, its chunk written (pyarrow's
+    and Parquet's first use in that process, as the sweep's first chunk would pay it)."""
+    from hexapod_pin.sweep.dataset import ChunkSink
+    from hexapod_pin.sweep.evaluate import compute_chunk
+
+    compute_chunk([task], ChunkSink(partition, partition, {}, "warm-up"), f"warm-up-{os.getpid()}")
+
+
 def walk_spec(work: Path, n: int) -> Any:
     from hexapod_pin.sweep import spec_from_mapping
 
@@ -174,11 +183,10 @@ def spec_points(spec: Any) -> list[dict[str, Any]]:
 
 def start_cluster(workers: int, spec: Any, work: Path, dask_defaults: bool = False) -> tuple[Any, Any]:
     """A LocalCluster of single-threaded workers as the sweep starts it (its Dask settings, unless
-    ``dask_defaults``), each worker warmed up with one point (imports, caches)."""
+    ``dask_defaults``), each worker warmed up with one point and its chunk file (imports, caches)."""
     import dask
     from distributed import Client, LocalCluster
 
-    from hexapod_pin.sweep.evaluate import evaluate_point
     from hexapod_pin.sweep.executors import LOCAL_CLUSTER_CONFIG
     from hexapod_pin.sweep.points import Resolver
 
@@ -187,7 +195,7 @@ def start_cluster(workers: int, spec: Any, work: Path, dask_defaults: bool = Fal
                                silence_logs=False)
     client = Client(cluster)
     task = Resolver(spec, work / "robots").resolve(spec_points(spec)[0])
-    client.run(evaluate_point, task)
+    client.run(_warm_worker, task, str(work / f"warm_workers_{workers}"))
     return cluster, client
 
 
