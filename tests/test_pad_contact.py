@@ -471,3 +471,28 @@ def test_compiled_fixed_point_raises_the_numpy_passes_errors(monkeypatch: pytest
             support_pad_centres(*args, compiled=compiled)
         messages.append(str(error.value))
     assert messages[0] == messages[1]
+
+
+def test_support_entries_are_each_run_in_time_order() -> None:
+    """support_entries (vectorised) against the per-run construction it replaced, on random support masks
+    with and without touchdown instants: samples, legs, Hermite steps, run starts and touchdown leads."""
+    from hexapod_pin.motion.rim_fixed_point import support_entries, support_runs
+
+    rng = np.random.default_rng(17)
+    for _ in range(100):
+        n_samples, n_legs = int(rng.integers(1, 40)), int(rng.integers(1, 7))
+        support = rng.random((n_samples, n_legs)) < rng.random()
+        time = np.cumsum(rng.uniform(0.01, 0.1, n_samples))
+        runs = support_runs(support)
+        touchdowns = {(i, a): time[a] - rng.uniform(0.0, 0.05) for i, a, _ in runs if rng.random() < 0.5}
+        got = support_entries(support, time, touchdowns)
+        sample, leg, step, first, lead = [], [], [], [], []
+        for i, a, b in runs:
+            first += [len(sample)] * (b - a)
+            sample += list(range(a, b))
+            leg += [i] * (b - a)
+            step += list(np.diff(time[a:b])) + [0.0]
+            lead += [time[a] - touchdowns.get((i, a), time[a])] + [0.0] * (b - a - 1)
+        for name, expected in zip(got._fields, (sample, leg, step, first, lead)):
+            np.testing.assert_array_equal(getattr(got, name), np.asarray(expected).reshape(-1), err_msg=name)
+        assert np.all(support[got.sample, got.leg])

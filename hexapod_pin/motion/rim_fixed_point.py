@@ -142,21 +142,22 @@ def support_entries(support: np.ndarray, time: np.ndarray,
                     touchdown_times: dict[tuple[int, int], float]) -> SupportEntries:
     """The :class:`SupportEntries` of the support mask (N, n); ``touchdown_times`` by (leg, first
     sample) (a run without one starts at its first sample)."""
-    parts: list[tuple[np.ndarray, ...]] = []
-    count = 0
-    for i, a, b in support_runs(support):
-        samples = np.arange(a, b)
-        step = np.zeros(b - a)
-        step[:-1] = np.diff(time[a:b])
-        lead = np.zeros(b - a)
-        lead[0] = time[a] - touchdown_times.get((i, a), float(time[a]))
-        parts.append((samples, np.full(b - a, i), step, np.full(b - a, count), lead))
-        count += b - a
-    if not parts:
+    runs = support_runs(support)
+    if not runs:
         empty = np.zeros(0, dtype=int)
         return SupportEntries(empty, empty, np.zeros(0), empty, np.zeros(0))
-    sample, leg, step, first, lead = (np.concatenate(x) for x in zip(*parts))
-    return SupportEntries(sample, leg, step, first, lead)
+    legs, starts, ends = (np.array(x, dtype=int) for x in zip(*runs))
+    lengths = ends - starts
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])  # each run's first entry
+    run = np.repeat(np.arange(lengths.size), lengths)
+    first = offsets[run]
+    sample = starts[run] + (np.arange(first.size) - first)
+    last = sample == ends[run] - 1
+    step = np.where(last, 0.0, time[np.minimum(sample + 1, time.size - 1)] - time[sample])
+    lead = np.zeros(sample.size)
+    lead[offsets] = [time[a] - touchdown_times.get((i, a), float(time[a])) for i, a in zip(legs.tolist(),
+                                                                                          starts.tolist())]
+    return SupportEntries(sample, legs[run], step, first, lead)
 
 
 def hermite_rolled(r: np.ndarray, rd: np.ndarray, entries: SupportEntries) -> np.ndarray:
