@@ -458,19 +458,20 @@ def test_compiled_fixed_point_raises_the_numpy_passes_errors(monkeypatch: pytest
     args = list(_captured_fixed_point("staircase"))
     trunk = args[3]
     lifted = [*args[:3], trunk._replace(position=trunk.position + [0.0, 0.0, 0.3]), *args[4:]]
-    messages = []
-    for compiled in (True, False):
-        with pytest.raises(KinematicsError, match="out of reach") as error:
-            support_pad_centres(*lifted, compiled=compiled)
-        messages.append(str(error.value))
-    assert messages[0] == messages[1]
+
+    def messages(call_args: list[object], match: str) -> list[str]:
+        out = []
+        for compiled in (True, False):
+            with pytest.raises(KinematicsError, match=match) as error:
+                support_pad_centres(*call_args, compiled=compiled)
+            out.append(str(error.value))
+        return out
+
+    compiled_message, numpy_message = messages(lifted, "out of reach")
+    assert compiled_message == numpy_message
     monkeypatch.setattr(rim_fixed_point, "MAX_ITERATIONS", 1)
-    messages = []
-    for compiled in (True, False):
-        with pytest.raises(KinematicsError, match="did not converge in 1 iterations") as error:
-            support_pad_centres(*args, compiled=compiled)
-        messages.append(str(error.value))
-    assert messages[0] == messages[1]
+    compiled_message, numpy_message = messages(args, "did not converge in 1 iterations")
+    assert compiled_message == numpy_message
 
 
 def test_support_entries_are_each_run_in_time_order() -> None:

@@ -296,7 +296,3 @@ class SweepDataset:
         with atomic_path(path) as tmp:
             pq.write_table(table, tmp)
         return path
-
-    def results_dir(self, point: str) -> Path:
-        """Where a point's full Results go."""
-        return self.root / "results" / point
