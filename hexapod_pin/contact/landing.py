@@ -122,7 +122,6 @@ def integrate_landing(
                               separation=separation)[0]
 
 
-
 def integrate_landings(
     inverse_masses: np.ndarray,
     touchdown_speeds: np.ndarray,

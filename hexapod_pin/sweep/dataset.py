@@ -105,6 +105,11 @@ class PointDone(NamedTuple):
     error: str | None
 
 
+def chunk_stem(first_hash: str, size: int) -> str:
+    """A new chunk's file name stem: its first point's hash, its size, a random tag (``pt-<stem>.parquet``)."""
+    return f"{first_hash[:16]}-{size}-{uuid.uuid4().hex[:8]}"
+
+
 def _done(row: dict[str, Any]) -> PointDone:
     return PointDone(str(row["point_hash"]), str(row["status"]), row.get("wall_time"), row.get("error"))
 
@@ -268,7 +273,7 @@ class SweepDataset:
 
     def write(self, rows: list[dict[str, Any]], axis_types: dict[str, pa.DataType]) -> Path:
         """Write the rows of one finished chunk atomically, as one new file (module docstring)."""
-        name = f"pt-{rows[0]['point_hash'][:16]}-{len(rows)}-{uuid.uuid4().hex[:8]}.parquet"
+        name = f"pt-{chunk_stem(str(rows[0]['point_hash']), len(rows))}.parquet"
         return write_rows(ensure_writable_dir(self.partition) / name, rows, axis_types)
 
     def sink(self, axis_types: dict[str, pa.DataType], run_id: str) -> ChunkSink:

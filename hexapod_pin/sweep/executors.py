@@ -19,12 +19,11 @@ from __future__ import annotations
 import logging
 import os
 import time
-import uuid
 from collections import deque
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from hexapod_pin.sweep.dataset import ChunkSink, PointDone
+from hexapod_pin.sweep.dataset import ChunkSink, PointDone, chunk_stem
 from hexapod_pin.sweep.evaluate import PointOutcome, compute_chunk, evaluate_point, one_line
 from hexapod_pin.sweep.points import PointTask
 
@@ -109,8 +108,8 @@ class SerialExecutor:
 
 
 def chunk_name(tasks: Sequence[PointTask]) -> str:
-    """A new chunk's file name stem: its first point's hash, its size, a random tag."""
-    return f"{tasks[0].point_hash[:16]}-{len(tasks)}-{uuid.uuid4().hex[:8]}"
+    """A new chunk's file name stem (:func:`~hexapod_pin.sweep.dataset.chunk_stem`)."""
+    return chunk_stem(tasks[0].point_hash, len(tasks))
 
 
 def _pairs(tasks: Sequence[PointTask], done: Sequence[PointDone]) -> list[tuple[PointTask, PointDone]]:
